@@ -1,0 +1,60 @@
+"""Coordinate normalizations for estimating F and H (Hartley 1997, "In defense of the eight-point
+algorithm"): isotropic (centroid to the origin, mean distance sqrt(2)) and non-isotropic
+(principal axes of the point cloud scaled to unit variance)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["homogeneous", "normalization_transform"]
+
+
+def homogeneous(x: np.ndarray) -> np.ndarray:
+    """Append a column of ones: (N, d) -> (N, d+1)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
+
+
+def normalization_transform(x: np.ndarray, method: str = "isotropic") -> np.ndarray:
+    """3x3 transform T such that ``T @ [x; 1]`` is well conditioned for a DLT.
+
+    Parameters
+    ----------
+    x : (N, 2) array
+        Pixel coordinates.
+    method : {"isotropic", "non-isotropic", "none"}
+        ``"isotropic"`` moves the centroid to the origin and scales the mean distance to
+        sqrt(2). ``"non-isotropic"`` (Hartley's second variant, compared in Ma et al.
+        section 4) rotates to the principal axes of the points and scales each axis to unit
+        standard deviation.
+
+    Raises
+    ------
+    InputError
+        If the points are all coincident (or collinear for the non-isotropic variant).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if method == "none":
+        return np.eye(3)
+    c = x.mean(axis=0)
+    d = x - c
+    if method == "isotropic":
+        mean_dist = np.mean(np.linalg.norm(d, axis=1))
+        if mean_dist <= 1e-12 * max(1.0, np.abs(c).max()):
+            raise InputError("points: all points coincide; no normalization exists")
+        s = np.sqrt(2.0) / mean_dist
+        return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
+    if method == "non-isotropic":
+        cov = d.T @ d / len(x)
+        evals, evecs = np.linalg.eigh(cov)
+        if evals[0] <= 1e-12 * max(evals[1], 1e-300):
+            raise InputError("points: collinear; the non-isotropic normalization is singular")
+        W = np.diag(1.0 / np.sqrt(evals)) @ evecs.T
+        T = np.eye(3)
+        T[:2, :2] = W
+        T[:2, 2] = -W @ c
+        return T
+    raise InputError(
+        f"normalization: expected 'isotropic', 'non-isotropic' or 'none', got {method!r}")
