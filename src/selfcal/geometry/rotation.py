@@ -71,9 +71,9 @@ def axis_angle_from_rotation(R: np.ndarray) -> tuple[np.ndarray, float]:
     """
     R = as_matrix(R, "R")
     cos_t = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    theta = float(np.arccos(cos_t))
     w = vee(R)
     sin_t = np.linalg.norm(w)
+    theta = float(np.arctan2(sin_t, cos_t))  # arccos alone loses half the digits near 0 and pi
     if theta < 1e-12:
         return np.array([0.0, 0.0, 1.0]), 0.0
     if theta < np.pi - 1e-4:
