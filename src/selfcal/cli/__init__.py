@@ -1,0 +1,1 @@
+"""Command-line interface; every subcommand is a thin wrapper over a public function."""
