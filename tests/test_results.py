@@ -1,0 +1,83 @@
+"""Result conventions: truthiness, JSON output, and the InputError contract."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import selfcal
+from selfcal import Calibration, Diagnostics, FocalResult, FundamentalResult, InputError, Status
+from selfcal._checks import as_matrices, as_matrix, as_point_pair, as_points, as_rng, choice
+
+
+def test_results_are_truthy_only_when_ok():
+    assert FundamentalResult(np.eye(3), Status.OK)
+    assert not FundamentalResult(None, Status.TOO_FEW_INLIERS)
+    assert not Calibration(None, Status.DEGENERATE, Diagnostics(message="pure translation"))
+    batch = FocalResult(np.array([1.0, np.nan]), np.array([1.0, np.nan]),
+                        np.array([Status.OK, Status.DEGENERATE], dtype=object))
+    assert batch.is_batch and not batch
+    assert batch.ok.tolist() == [True, False]
+
+
+def test_results_are_frozen():
+    r = FundamentalResult(np.eye(3), Status.OK)
+    with pytest.raises(AttributeError):
+        r.F = None  # type: ignore[misc]
+
+
+def test_status_prints_and_compares_as_its_name():
+    assert str(Status.DEGENERATE) == "DEGENERATE"
+    assert Status.OK == "OK"
+
+
+def test_as_dict_is_json_ready_with_nan_as_null():
+    r = FocalResult(np.array([1.0, np.nan]), 2.0, np.array([Status.OK, Status.DEGENERATE],
+                                                          dtype=object),
+                    Diagnostics(message="m", scores={"det": np.float64(0.5)}))
+    d = r.as_dict()
+    text = json.dumps(d, allow_nan=False)
+    assert '"DEGENERATE"' in text and "null" in text
+    assert d["diagnostics"]["scores"]["det"] == 0.5
+
+
+def test_calibration_std_from_covariance():
+    c = Calibration(np.eye(3), Status.OK, covariance=np.diag([4.0, 9.0]),
+                    parameter_names=("f", "cx"))
+    assert c.std == {"f": 2.0, "cx": 3.0}
+
+
+def test_input_error_is_a_value_error():
+    assert issubclass(InputError, ValueError)
+    assert issubclass(InputError, selfcal.SelfCalError)
+
+
+def test_checks_name_what_was_expected_and_what_arrived():
+    with pytest.raises(InputError, match=r"F: expected an array of shape \(3, 3\), got shape"):
+        as_matrix(np.zeros((2, 3)), "F")
+    with pytest.raises(InputError, match="2 NaN or inf"):
+        as_matrix(np.array([[np.nan, 0, 0], [0, np.inf, 0], [0, 0, 1]]), "F")
+    with pytest.raises(InputError, match="numbers"):
+        as_matrix([["a", "b", "c"]] * 3, "F")
+    with pytest.raises(InputError, match="at least 8 points, got 3"):
+        as_points(np.zeros((3, 2)), "x1", 8)
+    with pytest.raises(InputError, match="same number"):
+        as_point_pair(np.zeros((9, 2)), np.zeros((8, 2)), 8)
+    with pytest.raises(InputError, match="at least 3 matrices"):
+        as_matrices([np.eye(3)] * 2, "Fs", 3)
+    with pytest.raises(InputError, match="one of"):
+        choice("foo", "method", ["a", "b"])
+    with pytest.raises(InputError, match="rng"):
+        as_rng("seed")
+    assert as_points(np.ones((4, 3)) * 2, "x").tolist() == [[1.0, 1.0]] * 4
+    assert as_matrix(np.zeros((2, 3, 3)), "F", batch=True).shape == (2, 3, 3)
+
+
+def test_public_api_names_resolve_or_are_documented():
+    assert len(set(selfcal.__all__)) == len(selfcal.__all__)
+    for name in ("InputError", "Status", "FocalResult", "Calibration"):
+        assert hasattr(selfcal, name)
+    with pytest.raises(AttributeError):
+        selfcal.no_such_function  # noqa: B018
