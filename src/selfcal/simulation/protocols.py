@@ -109,11 +109,11 @@ def ma_protocol(code: str = "XX-YY-ZZ", angle_deg: float = 20.0, tr_ratio: float
     g = as_rng(rng)
     if motions is None:
         parsed = parse_motion_code(code)
-        if all(t is None for _, t in parsed) and tr_ratio > 0:
-            motions = []
-            for r, _ in parsed:
-                d = g.normal(size=3)
-                motions.append((r, d / np.linalg.norm(d)))
+        if all(t is None for _, t in parsed):
+            # drawn even at tr_ratio = 0 so that a sweep over the ratio sees the same scenes
+            dirs = g.normal(size=(len(parsed), 3))
+            motions = [(r, d / np.linalg.norm(d) if tr_ratio > 0 else None)
+                       for (r, _), d in zip(parsed, dirs)]
         else:
             motions = list(parsed)
     scene = motion_sequence(motions, angle_deg, tr_ratio, g, K=MA_INTRINSICS,
