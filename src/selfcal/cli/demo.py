@@ -7,9 +7,6 @@ import argparse
 
 import numpy as np
 
-from ..fundamental import estimate_fundamental, sampson_error
-from ..geometry import intrinsics
-from ..simulation import add_noise, add_outliers, general_motion
 from ._common import EXIT_FAILED, EXIT_OK, emit_json
 
 
@@ -26,6 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # solvers load here, not at import, so that `selfcal --help` stays fast
+    from ..fundamental import estimate_fundamental, sampson_error
+    from ..geometry import intrinsics
+    from ..simulation import add_noise, add_outliers, general_motion
+
     rng = np.random.default_rng(args.seed)
     size = (1024, 768)
     K = intrinsics(args.focal, (size[0] / 2, size[1] / 2))

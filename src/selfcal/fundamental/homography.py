@@ -339,10 +339,6 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
 
     if used == "dlt":
         mask = np.ones(n, dtype=bool)
-        H = refit(mask)
-        if H is None:
-            return _failure(Status.DEGENERATE, "dlt: all points of one image coincide", used,
-                            mask)
     else:
         if used == "magsac":
             try:
@@ -387,7 +383,10 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
                 f"{MIN_INLIERS} are needed", used, mask, iterations,
                 num_inliers=int(np.count_nonzero(mask)))
 
-    H_fit, s = solve_dlt(x1[mask], x2[mask], normalization)
+    try:
+        H_fit, s = solve_dlt(x1[mask], x2[mask], normalization)
+    except InputError as exc:
+        return _failure(Status.DEGENERATE, f"{used}: {exc}", used, mask, iterations)
     if used == "dlt":
         H = H_fit
     r_in = transfer_errors(H, x1[mask], x2[mask])
