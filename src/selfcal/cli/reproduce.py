@@ -4,6 +4,7 @@ table (seeded and deterministic)."""
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
 from ..errors import InputError
@@ -27,7 +28,11 @@ def run(args: argparse.Namespace) -> int:
     from ..reproduce import EXPERIMENTS, run_experiment, write_csv, write_plot
 
     if args.list or not args.experiment:
-        for name, (_, desc, trials) in sorted(EXPERIMENTS.items()):
+        def natural(name: str) -> list:  # ma-fig3 before ma-fig10
+            return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
+
+        for name in sorted(EXPERIMENTS, key=natural):
+            _, desc, trials = EXPERIMENTS[name]
             print(f"{name:18s} {desc} [{trials} trials]")
         return EXIT_OK
     if args.trials is not None and args.trials < 1:
