@@ -103,6 +103,28 @@ def as_positive(value: object, name: str) -> float:
     return v
 
 
+def as_probability(value: object, name: str) -> float:
+    """A float strictly between 0 and 1, else InputError.
+    """
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number in (0, 1), got {value!r}") from None
+    if not (0.0 < v < 1.0):
+        raise InputError(f"{name}: expected a number strictly between 0 and 1, got {value!r}")
+    return v
+
+
+def as_count(value: object, name: str) -> int:
+    """A positive integer (Python or numpy int, not bool), else InputError.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name}: expected a positive integer, got {value!r}")
+    if value < 1:
+        raise InputError(f"{name}: expected a positive integer, got {value!r}")
+    return int(value)
+
+
 def choice(value: str, name: str, options: Iterable[str]) -> str:
     opts = tuple(options)
     if value not in opts:

@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     x1 = add_noise(scene.project(0), args.noise, rng)
     x2 = add_noise(scene.project(1), args.noise, rng)
     x1, x2, truth = add_outliers(x1, x2, args.outliers, size, rng)
-    fit = estimate_fundamental(x1, x2, rng=rng)
+    # a Sampson distance of 1 sigma keeps only ~68 % of the inliers; 2.5 sigma keeps ~99 %
+    fit = estimate_fundamental(x1, x2, threshold=max(2.5 * args.noise, 0.5), rng=rng)
     report: dict = {"status": fit.status, "truth": {"K": K, "inliers": int(truth.sum())},
                     "fundamental": fit.F, "inliers": fit.num_inliers,
                     "diagnostics": fit.diagnostics}

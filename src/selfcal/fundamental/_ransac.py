@@ -6,7 +6,8 @@
 * :func:`refine` / :func:`final_refit` - iterated least-squares refits on the inliers (the local
   optimization of LO-RANSAC and the final refit);
 * :func:`run_ransac` - the hypothesize-and-verify loop itself;
-* :func:`resolve_method` - ``"auto"`` -> OpenCV's MAGSAC++ when cv2 imports, else numpy.
+* :func:`resolve_method` - ``"auto"`` -> OpenCV's MAGSAC++ when cv2 imports, else numpy;
+* :func:`robust_fit` - either of them, then the final refit and the inlier-count check.
 
 The loop is model-agnostic: it sees a model only through three callables, ``solve_minimal``
 (sample indices -> candidate models), ``residuals`` (model -> (N,) distances in pixels, never
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..results import Status
 
 #: The local optimization starts its iterated least squares at this multiple of the threshold
 #: and shrinks geometrically to the threshold (Lebeda et al. 2012, section 3).
@@ -45,32 +47,6 @@ Model = Any
 SolveMinimal = Callable[[np.ndarray], Sequence[Model]]
 Residuals = Callable[[Model], np.ndarray]
 Refit = Callable[[np.ndarray], "Model | None"]
-
-
-def check_probability(value: object, name: str) -> float:
-    """A float strictly between 0 and 1, else InputError.
-
-    (Belongs in ``selfcal._checks``; kept here until it moves there.)
-    """
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number in (0, 1), got {value!r}") from None
-    if not (0.0 < v < 1.0):
-        raise InputError(f"{name}: expected a number strictly between 0 and 1, got {value!r}")
-    return v
-
-
-def check_count(value: object, name: str) -> int:
-    """A positive integer (Python or numpy int, not bool), else InputError.
-
-    (Belongs in ``selfcal._checks``; kept here until it moves there.)
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise InputError(f"{name}: expected a positive integer, got {value!r}")
-    if value < 1:
-        raise InputError(f"{name}: expected a positive integer, got {value!r}")
-    return int(value)
 
 
 def adaptive_iterations(num_inliers: int, num_points: int, sample_size: int,
@@ -220,6 +196,13 @@ def run_ransac(*, num_points: int, sample_size: int, solve_minimal: SolveMinimal
     return RansacOutcome(best_model, best_r, iterations, local_optimizations)
 
 
+def iteration_note(method: str, iterations: int) -> str:
+    """How many samples were drawn, for a diagnostics message."""
+    if method == "magsac":
+        return "iterations not reported by OpenCV"
+    return f"{iterations} iterations"
+
+
 def resolve_method(method: str, fallback: str) -> tuple[str, Any]:
     """``(method actually used, cv2 module or None)``.
 
@@ -238,3 +221,72 @@ def resolve_method(method: str, fallback: str) -> tuple[str, Any]:
                 f"use method={fallback!r} for the pure-numpy estimator") from None
         return fallback, None
     return "magsac", cv2
+
+
+@dataclass(frozen=True)
+class RobustFit:
+    """Outcome of :func:`robust_fit`: a refit model and its inliers, or why there is none."""
+
+    model: Model | None
+    inliers: np.ndarray | None
+    num_iterations: int
+    num_local_optimizations: int
+    status: Status
+    message: str
+
+
+def robust_fit(*, method: str, cv2: Any, cv2_estimate: Callable[[], tuple[Any, Any]],
+               ransac: Callable[[], RansacOutcome], residuals: Residuals, refit: Refit,
+               threshold: float, min_inliers: int, what: str) -> RobustFit:
+    """Inliers from OpenCV (``method == "magsac"``) or the numpy loop, then :func:`final_refit`.
+
+    Both paths end the same way, so the returned model always comes from our least-squares
+    solver and the inliers from our residuals at ``threshold``, whoever found them first.
+    The refit starts from the points that OpenCV marks as inliers *and* whose residual under
+    OpenCV's model is below ``threshold``, or from the inliers of the best numpy model.
+
+    Parameters
+    ----------
+    cv2_estimate
+        ``() -> (model, mask)`` calling OpenCV; may raise ``cv2.error`` or return None.
+    ransac
+        ``() -> RansacOutcome``; may raise InputError when the points admit no normalization.
+    what
+        Name of the model for messages (``"F"``, ``"H"``).
+    """
+    iterations = 0
+    local_optimizations = 0
+    if method == "magsac":
+        try:
+            model, mask = cv2_estimate()
+        except cv2.error as exc:  # OpenCV rejects the data: a data-dependent failure
+            return RobustFit(None, None, 0, 0, Status.TOO_FEW_INLIERS,
+                             f"magsac: OpenCV failed ({str(exc).strip()})")
+        if model is None or mask is None or np.shape(model) != (3, 3):
+            return RobustFit(None, None, 0, 0, Status.TOO_FEW_INLIERS,
+                             f"magsac: OpenCV found no {what}")
+        # keep only what our own test also accepts: a least-squares refit is ruined by a few
+        # gross outliers, and OpenCV's inlier criterion is not ours (MAGSAC++ marginalizes
+        # over noise scales up to the threshold)
+        start = np.asarray(mask).ravel().astype(bool)
+        start &= residuals(np.asarray(model, dtype=np.float64)) < threshold
+    else:
+        try:
+            outcome = ransac()
+        except InputError as exc:
+            return RobustFit(None, None, 0, 0, Status.DEGENERATE, f"{method}: {exc}")
+        iterations = outcome.num_iterations
+        local_optimizations = outcome.num_local_optimizations
+        if outcome.model is None or outcome.residuals is None:
+            return RobustFit(None, None, iterations, 0, Status.DEGENERATE,
+                             f"{method}: every minimal sample was degenerate, no {what} found")
+        start = outcome.residuals < threshold
+    fit = final_refit(start, residuals=residuals, refit=refit, threshold=threshold,
+                      min_refit=min_inliers)
+    inliers = start if fit is None else fit[1] < threshold
+    count = int(np.count_nonzero(inliers))
+    if fit is None or count < min_inliers:
+        return RobustFit(None, inliers, iterations, local_optimizations, Status.TOO_FEW_INLIERS,
+                         f"{method}: {count} inliers at {threshold:g} px, at least "
+                         f"{min_inliers} are needed to determine {what}")
+    return RobustFit(fit[0], inliers, iterations, local_optimizations, Status.OK, "")

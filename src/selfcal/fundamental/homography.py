@@ -14,19 +14,27 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair, as_positive, as_rng, choice
+from .._checks import (
+    as_count,
+    as_matrix,
+    as_point_pair,
+    as_positive,
+    as_probability,
+    as_rng,
+    choice,
+)
 from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
 from ..results import Diagnostics, HomographyResult, Status
 from ._ransac import (
     RansacOutcome,
-    check_count,
-    check_probability,
-    final_refit,
+    RobustFit,
+    iteration_note,
     resolve_method,
+    robust_fit,
     run_ransac,
 )
-from .linear import NORMALIZATIONS, RANK_TOL, canonical_scale, checked_normalization, null_space_svd
+from .linear import NORMALIZATIONS, RANK_TOL, canonical_scale, null_space_svd
 
 __all__ = ["estimate_homography", "homography_dlt", "homography_transfer_error"]
 
@@ -63,8 +71,8 @@ def dlt_design_matrix(x1h: np.ndarray, x2h: np.ndarray) -> np.ndarray:
 def solve_dlt(x1: np.ndarray, x2: np.ndarray, normalization: str
               ) -> tuple[np.ndarray, np.ndarray]:
     """Unvalidated DLT core: ``(H, singular values of the normalized design matrix)``."""
-    T1 = checked_normalization(x1, "x1", normalization)
-    T2 = checked_normalization(x2, "x2", normalization)
+    T1 = normalization_transform(x1, normalization, "x1")
+    T2 = normalization_transform(x2, normalization, "x2")
     s, Vt = null_space_svd(dlt_design_matrix(homogeneous(x1) @ T1.T, homogeneous(x2) @ T2.T))
     # T2 x2 ~ Hn T1 x1  =>  x2 ~ T2^-1 Hn T1 x1
     return scale_homography(np.linalg.solve(T2, Vt[-1].reshape(3, 3) @ T1)), s
@@ -204,10 +212,10 @@ def ransac_homography(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confi
                       local_optimization: bool = True) -> RansacOutcome:
     """Numpy RANSAC for H (4-point samples, symmetric transfer error, MSAC, LO).
 
-    Raises InputError (from the normalization) when all points of one image coincide.
+    Raises InputError (naming x1 or x2) when all points of one image coincide.
     """
-    T1 = normalization_transform(x1, normalization)
-    T2 = normalization_transform(x2, normalization)
+    T1 = normalization_transform(x1, normalization, "x1")
+    T2 = normalization_transform(x2, normalization, "x2")
     # normalize once for the minimal samples: 4-point DLTs in pixels are badly conditioned
     x1n = homogeneous(x1) @ T1.T
     x2n = homogeneous(x2) @ T2.T
@@ -224,13 +232,6 @@ def ransac_homography(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confi
         residuals=lambda H: transfer_errors(H, x1, x2), refit=refit, min_refit=SAMPLE_SIZE,
         threshold=threshold, confidence=confidence, max_iterations=max_iterations, rng=rng,
         local_optimization=local_optimization)
-
-
-def _failure(status: Status, message: str, method: str, inliers: np.ndarray | None = None,
-             iterations: int = 0, **scores: Any) -> HomographyResult:
-    return HomographyResult(
-        H=None, status=status, inliers=inliers, num_iterations=iterations,
-        diagnostics=Diagnostics(message=message, scores={"method": method, **scores}))
 
 
 def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
@@ -320,13 +321,11 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     choice(method, "method", METHODS)
     choice(normalization, "normalization", NORMALIZATIONS)
     threshold = as_positive(threshold, "threshold")
-    confidence = check_probability(confidence, "confidence")
-    max_iterations = check_count(max_iterations, "max_iterations")
+    confidence = as_probability(confidence, "confidence")
+    max_iterations = as_count(max_iterations, "max_iterations")
     gen = as_rng(rng)
     used, cv2 = resolve_method(method, "ransac")
     n = len(x1)
-    iterations = 0
-    local_optimizations = 0
 
     def refit(mask: np.ndarray) -> np.ndarray | None:
         try:
@@ -334,80 +333,58 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
         except InputError:
             return None
 
-    def residuals(H: np.ndarray) -> np.ndarray:
-        return transfer_errors(H, x1, x2)
-
     if used == "dlt":
-        mask = np.ones(n, dtype=bool)
+        fit = RobustFit(None, np.ones(n, dtype=bool), 0, 0, Status.OK, "")
     else:
-        if used == "magsac":
-            try:
-                H_cv, cv_mask = cv2.findHomography(
-                    x1, x2, cv2.USAC_MAGSAC, threshold, maxIters=max_iterations,
-                    confidence=confidence)
-            except cv2.error as exc:
-                return _failure(Status.TOO_FEW_INLIERS, f"magsac: OpenCV failed ({exc})", used)
-            if H_cv is None or cv_mask is None or H_cv.shape != (3, 3):
-                return _failure(Status.TOO_FEW_INLIERS, "magsac: OpenCV found no homography",
-                                used, np.zeros(n, dtype=bool))
-            start = cv_mask.ravel().astype(bool)
-        else:
-            try:
-                outcome = ransac_homography(
-                    x1, x2, threshold=threshold, confidence=confidence,
-                    max_iterations=max_iterations, rng=gen, normalization=normalization)
-            except InputError as exc:
-                return _failure(Status.DEGENERATE, f"ransac: {exc}", used)
-            iterations = outcome.num_iterations
-            local_optimizations = outcome.num_local_optimizations
-            if outcome.model is None:
-                return _failure(Status.DEGENERATE,
-                                "ransac: every sample had three collinear points", used,
-                                iterations=iterations)
-            assert outcome.residuals is not None
-            start = outcome.residuals < threshold
-        fit = final_refit(start, residuals=residuals, refit=refit, threshold=threshold,
-                          min_refit=MIN_INLIERS)
-        if fit is None:
-            return _failure(
-                Status.TOO_FEW_INLIERS,
-                f"{used}: {np.count_nonzero(start)} inliers at {threshold:g} px, at least "
-                f"{MIN_INLIERS} are needed", used, start, iterations,
-                num_inliers=int(np.count_nonzero(start)))
-        H, r = fit
-        mask = r < threshold
-        if np.count_nonzero(mask) < MIN_INLIERS:
-            return _failure(
-                Status.TOO_FEW_INLIERS,
-                f"{used}: {np.count_nonzero(mask)} inliers at {threshold:g} px, at least "
-                f"{MIN_INLIERS} are needed", used, mask, iterations,
-                num_inliers=int(np.count_nonzero(mask)))
-
-    try:
-        H_fit, s = solve_dlt(x1[mask], x2[mask], normalization)
+        fit = robust_fit(
+            method=used, cv2=cv2,
+            cv2_estimate=lambda: cv2.findHomography(
+                x1, x2, cv2.USAC_MAGSAC, threshold, maxIters=max_iterations,
+                confidence=confidence),
+            ransac=lambda: ransac_homography(
+                x1, x2, threshold=threshold, confidence=confidence,
+                max_iterations=max_iterations, rng=gen, normalization=normalization),
+            residuals=lambda H: transfer_errors(H, x1, x2), refit=refit, threshold=threshold,
+            min_inliers=MIN_INLIERS, what="H")
+    scores: dict[str, Any] = {
+        "method": used, "threshold": threshold,
+        "iterations": None if used == "magsac" else fit.num_iterations,
+        "local_optimizations": fit.num_local_optimizations}
+    if fit.status != Status.OK:
+        if fit.inliers is not None:
+            scores["num_inliers"] = int(np.count_nonzero(fit.inliers))
+        return HomographyResult(
+            H=None, status=fit.status, inliers=fit.inliers, num_iterations=fit.num_iterations,
+            diagnostics=Diagnostics(message=fit.message, scores=scores))
+    mask = fit.inliers
+    assert mask is not None
+    try:  # the singular values of the final system tell whether the inliers determine H
+        H_all, s = solve_dlt(x1[mask], x2[mask], normalization)
     except InputError as exc:
-        return _failure(Status.DEGENERATE, f"{used}: {exc}", used, mask, iterations)
-    if used == "dlt":
-        H = H_fit
+        return HomographyResult(
+            H=None, status=Status.DEGENERATE, inliers=mask, num_iterations=fit.num_iterations,
+            diagnostics=Diagnostics(message=f"{used}: {exc}", scores=scores))
+    H = H_all if fit.model is None else fit.model
     r_in = transfer_errors(H, x1[mask], x2[mask])
     k = int(np.count_nonzero(mask))
     rms = float(np.sqrt(np.mean(r_in**2)))
-    scores = {
-        "method": used, "num_inliers": k, "inlier_ratio": k / n, "rms_transfer_error": rms,
-        "median_transfer_error": float(np.median(r_in)), "iterations": iterations,
-        "local_optimizations": local_optimizations, "threshold": threshold,
-    }
-    degenerate = s[7] <= RANK_TOL * s[0]
+    scores.update(num_inliers=k, inlier_ratio=k / n, rms_transfer_error=rms,
+                  median_transfer_error=float(np.median(r_in)))
+    degenerate = bool(s[7] <= RANK_TOL * s[0])
     cond = float(s[0] / s[7]) if s[7] > 0 else float("inf")
     if degenerate:
         message = (f"{used}: the {k} inliers do not determine H (8th singular value "
                    f"{s[7]:.2g} of the DLT system ~ 0): collinear or repeated points")
+    elif used == "dlt":
+        message = f"dlt: direct fit on all {n} correspondences, RMS transfer error {rms:.3g} px"
     else:
         message = (f"{used}: {k} of {n} correspondences are inliers ({100 * k / n:.1f} %) "
-                   f"at {threshold:g} px symmetric transfer error, RMS {rms:.3g} px")
+                   f"at {threshold:g} px symmetric transfer error, RMS {rms:.3g} px, "
+                   f"{iteration_note(used, fit.num_iterations)}")
     diagnostics = Diagnostics(message=message, singular_values=s, condition_number=cond,
                               residual=rms, scores=scores,
                               configuration="collinear points" if degenerate else None)
     return HomographyResult(H=None if degenerate else H,
                             status=Status.DEGENERATE if degenerate else Status.OK,
-                            inliers=mask, num_iterations=iterations, diagnostics=diagnostics)
+                            inliers=mask, num_iterations=fit.num_iterations,
+                            diagnostics=diagnostics)

@@ -33,14 +33,6 @@ def canonical_scale(M: np.ndarray) -> np.ndarray:
     return -M if M.flat[int(np.argmax(np.abs(M)))] < 0 else M
 
 
-def checked_normalization(x: np.ndarray, name: str, method: str) -> np.ndarray:
-    """:func:`~selfcal.geometry.normalization_transform` with the error naming ``name``."""
-    try:
-        return normalization_transform(x, method)
-    except InputError as exc:
-        raise InputError(f"{name}: {str(exc).removeprefix('points: ')}") from None
-
-
 def epipolar_design_matrix(x1h: np.ndarray, x2h: np.ndarray) -> np.ndarray:
     """(N, 9) matrix ``A`` with ``A @ F.ravel() == [x2_i^T F x1_i]`` (row-major ``F``)."""
     return (x2h[:, :, None] * x1h[:, None, :]).reshape(len(x1h), 9)
@@ -71,8 +63,8 @@ def solve_8pt(x1: np.ndarray, x2: np.ndarray, normalization: str,
 
     Raises InputError (naming x1 or x2) when the normalization is undefined for the points.
     """
-    T1 = checked_normalization(x1, "x1", normalization)
-    T2 = checked_normalization(x2, "x2", normalization)
+    T1 = normalization_transform(x1, normalization, "x1")
+    T2 = normalization_transform(x2, normalization, "x2")
     A = epipolar_design_matrix(homogeneous(x1) @ T1.T, homogeneous(x2) @ T2.T)
     if weights is not None:
         A = A * np.sqrt(weights)[:, None]  # minimizes sum w_i (x2_i^T F x1_i)^2
@@ -163,24 +155,28 @@ def fundamental_8pt(x1: np.ndarray, x2: np.ndarray, normalization: str = "isotro
     return solve_8pt(x1, x2, normalization, w)[0]
 
 
-def _adjugate(M: np.ndarray) -> np.ndarray:
-    """Adjugate of a 3x3 matrix: its rows are cross products of M's columns."""
-    c0, c1, c2 = M.T
-    return np.array([np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)])
+def _cofactor(M: np.ndarray) -> np.ndarray:
+    """Cofactor matrix of a 3x3 matrix (the transposed adjugate), in scalar arithmetic:
+    this runs once per RANSAC sample, where numpy's per-call overhead would dominate."""
+    a, b, c, d, e, f, g, h, i = M.ravel().tolist()
+    return np.array([[e * i - f * h, f * g - d * i, d * h - e * g],
+                     [c * h - b * i, a * i - c * g, b * g - a * h],
+                     [b * f - c * e, c * d - a * f, a * e - b * d]])
 
 
-def _polish_root(coeffs: np.ndarray, r: float) -> float:
+def _polish_root(coeffs: list[float], r: float) -> float:
     """Two Newton steps on the real cubic: roots from eigenvalues lose a few digits."""
-    deriv = np.polyder(coeffs)
+    c3, c2, c1, c0 = coeffs
     for _ in range(2):
-        d = np.polyval(deriv, r)
+        p = ((c3 * r + c2) * r + c1) * r + c0
+        d = (3.0 * c3 * r + 2.0 * c2) * r + c1
         if d == 0.0:
             break
-        step = np.polyval(coeffs, r) / d
+        step = p / d
         if not np.isfinite(step) or abs(step) > 1e-3 * max(1.0, abs(r)):
             break  # near a double root Newton may run off; keep the eigenvalue
         r -= step
-    return float(r)
+    return r
 
 
 def seven_point_normalized(x1n: np.ndarray, x2n: np.ndarray) -> list[np.ndarray]:
@@ -199,17 +195,20 @@ def seven_point_normalized(x1n: np.ndarray, x2n: np.ndarray) -> list[np.ndarray]
         return []
     F1 = Vt[7].reshape(3, 3)
     F2 = Vt[8].reshape(3, 3)
-    c3 = np.linalg.det(F1)
-    c2 = np.trace(_adjugate(F1) @ F2)
-    c1 = np.trace(_adjugate(F2) @ F1)
-    c0 = np.linalg.det(F2)
+    C1 = _cofactor(F1)
+    C2 = _cofactor(F2)
+    # det A = A[0] . cofactor(A)[0] (first-row expansion); tr(adj(A) B) = sum(cofactor(A) * B)
+    c3 = float(np.sum(F1[0] * C1[0]))
+    c2 = float(np.sum(C1 * F2))
+    c1 = float(np.sum(C2 * F1))
+    c0 = float(np.sum(F2[0] * C2[0]))
     if abs(c3) >= abs(c0):
-        coeffs = np.array([c3, c2, c1, c0])  # in t = l / m: F = t F1 + F2
+        coeffs = [c3, c2, c1, c0]  # in t = l / m: F = t F1 + F2
 
         def combine(t: float) -> np.ndarray:
             return t * F1 + F2
     else:
-        coeffs = np.array([c0, c1, c2, c3])  # in t = m / l: F = F1 + t F2
+        coeffs = [c0, c1, c2, c3]  # in t = m / l: F = F1 + t F2
 
         def combine(t: float) -> np.ndarray:
             return F1 + t * F2

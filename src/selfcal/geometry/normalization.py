@@ -17,7 +17,8 @@ def homogeneous(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
 
 
-def normalization_transform(x: np.ndarray, method: str = "isotropic") -> np.ndarray:
+def normalization_transform(x: np.ndarray, method: str = "isotropic", name: str = "points"
+                            ) -> np.ndarray:
     """3x3 transform T such that ``T @ [x; 1]`` is well conditioned for a DLT.
 
     Parameters
@@ -29,6 +30,8 @@ def normalization_transform(x: np.ndarray, method: str = "isotropic") -> np.ndar
         sqrt(2). ``"non-isotropic"`` (Hartley's second variant, compared in Ma et al.
         section 4) rotates to the principal axes of the points and scales each axis to unit
         standard deviation.
+    name : str
+        What the points are called in error messages (``"x1"``, say).
 
     Raises
     ------
@@ -43,14 +46,14 @@ def normalization_transform(x: np.ndarray, method: str = "isotropic") -> np.ndar
     if method == "isotropic":
         mean_dist = np.mean(np.linalg.norm(d, axis=1))
         if mean_dist <= 1e-12 * max(1.0, np.abs(c).max()):
-            raise InputError("points: all points coincide; no normalization exists")
+            raise InputError(f"{name}: all points coincide; no normalization exists")
         s = np.sqrt(2.0) / mean_dist
         return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
     if method == "non-isotropic":
         cov = d.T @ d / len(x)
         evals, evecs = np.linalg.eigh(cov)
         if evals[0] <= 1e-12 * max(evals[1], 1e-300):
-            raise InputError("points: collinear; the non-isotropic normalization is singular")
+            raise InputError(f"{name}: collinear; the non-isotropic normalization is singular")
         W = np.diag(1.0 / np.sqrt(evals)) @ evecs.T
         T = np.eye(3)
         T[:2, :2] = W
