@@ -1,0 +1,471 @@
+"""``calibrate_kruppa``: full K from n >= 3 fundamental matrices of one moving camera."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._checks import as_matrix, as_point_pair, as_positive, as_rng, choice
+from ..errors import InputError
+from ..geometry import intrinsics
+from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
+from ._linalg import (
+    image_transform,
+    intrinsics_from_preconditioned,
+    pixel_scale_from_fundamentals,
+    scale_transform,
+    transform_fundamental,
+)
+from .chirality import select_by_chirality
+from .classify import (
+    DEGENERATE_TOL,
+    PARALLEL_TOL,
+    PERPENDICULAR_TOL,
+    classify_from_scores,
+    motion_scores,
+)
+from .equations import _check_fundamentals, renormalize_fundamental
+from .linear import LinearSolution, solve_linear
+from .nonlinear import solve_nonlinear
+
+__all__ = ["calibrate_kruppa"]
+
+_MOTIONS = ("auto", "parallel", "perpendicular", "general")
+_SELECTIONS = ("enumerate", "horizon")
+
+#: Independent constraints on omega^-1 from one F (Table I, as measured by
+#: :func:`selfcal.count_kruppa_constraints`; the paper claims 1 for unnormalized
+#: perpendicular, see docs/kruppa.md).
+NORMALIZED_CONSTRAINTS = {MotionClass.GENERAL: 3, MotionClass.PARALLEL: 2,
+                          MotionClass.PERPENDICULAR: 2,
+                          MotionClass.PURE_ROTATION_OR_DEGENERATE: 0}
+UNNORMALIZED_CONSTRAINTS = {MotionClass.GENERAL: 2, MotionClass.PARALLEL: 2,
+                            MotionClass.PERPENDICULAR: 2,
+                            MotionClass.PURE_ROTATION_OR_DEGENERATE: 0}
+
+#: Relative singular-value tolerance of the rank tests (exact data gives ~1e-16).
+RANK_TOL = 1e-10
+#: Fraction of the matches that must be in front of both cameras for a candidate to pass
+#: chirality inside calibrate_kruppa (noise puts the odd point behind the true K; 0.9 was
+#: the best of 1.0, 0.95, 0.9, 0.8 on the Ma protocol, perpendicular 20 deg, 2 px).
+CHIRALITY_MIN_FRACTION = 0.9
+#: Prior focal length as a multiple of the longer image side (nonlinear starts).
+PRIOR_FOCAL_FACTOR = 1.2
+
+
+def _fail(status: Status, message: str, scores: dict[str, Any], method: str,
+          candidates: tuple[Candidate, ...] = (), singular_values: np.ndarray | None = None
+          ) -> Calibration:
+    scores = dict(scores, reason=scores.get("reason", message))
+    return Calibration(K=None, status=status, candidates=candidates, method=method,
+                       diagnostics=Diagnostics(message=message, configuration=status.value,
+                                               singular_values=singular_values,
+                                               scores=scores))
+
+
+def _check_matches(matches: object, n: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    if matches is None:
+        return None
+    if not isinstance(matches, (list, tuple)) or len(matches) != n:
+        raise InputError(f"matches: expected a sequence of {n} (x1, x2) pairs, one per F, got "
+                         f"{type(matches).__name__} of length "
+                         f"{len(matches) if hasattr(matches, '__len__') else '?'}")
+    out = []
+    for i, m in enumerate(matches):
+        if not isinstance(m, (list, tuple)) or len(m) != 2:
+            raise InputError(f"matches[{i}]: expected a pair (x1, x2) of (N, 2) arrays")
+        out.append(as_point_pair(m[0], m[1], 8))
+    return out
+
+
+def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto", *,
+                     image_size: Sequence[float] | None = None,
+                     matches: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
+                     K0: np.ndarray | None = None, n_starts: int = 6, max_nfev: int = 2000,
+                     rng: np.random.Generator | int | None = 0,
+                     eigenvalue_selection: str = "enumerate", max_combinations: int = 4096,
+                     rank_tol: float = RANK_TOL, parallel_tol: float = PARALLEL_TOL,
+                     perpendicular_tol: float = PERPENDICULAR_TOL,
+                     chirality_min_fraction: float = CHIRALITY_MIN_FRACTION) -> Calibration:
+    """Full intrinsics ``K`` (focal lengths, skew, principal point) of one camera from the
+    fundamental matrices of n >= 3 motions, by Kruppa's equations.
+
+    Use it when the camera is constant and translates; for a purely rotating camera use
+    :func:`selfcal.calibrate_rotating` (there is no F).
+
+    Parameters
+    ----------
+    Fs : sequence of (3, 3) arrays
+        Fundamental matrices ``x2^T F x1 = 0`` in pixels, any scale and sign, all of the same
+        camera (any image pairs).
+    motion : {"auto", "parallel", "perpendicular", "general"}
+        ``"parallel"``/``"perpendicular"``: the linear algorithms of section 3.2 (rotation
+        axis parallel/perpendicular to the translation in every pair). ``"general"``: the
+        classical nonlinear Kruppa equations. ``"auto"``: classify each F
+        (:func:`classify_motion`) and choose: all parallel -> parallel; all parallel or
+        perpendicular -> the linear algorithm with each F renormalized by its own class;
+        any general -> nonlinear. ``diagnostics.scores["reason"]`` says why.
+    image_size : (width, height), optional
+        Preconditions F (centre to 0, longer side to [-1, 1]) and gives the nonlinear prior
+        ``f = 1.2 max(w, h)`` with the principal point at the centre. Without it a scale-only
+        normalization is estimated from the Fs (recommended: pass it).
+    matches : sequence of (x1, x2), optional
+        The matches behind each F; candidates are then ranked by chirality first
+        (:func:`select_by_chirality`: those that pass come first), residual second.
+    K0 : (3, 3) array, optional
+        An extra start for the nonlinear solver.
+    n_starts : int
+        Random perturbations of the deterministic starts tried by the nonlinear solver.
+    max_nfev : int
+        Residual evaluations allowed per nonlinear start (``least_squares``' ``max_nfev``).
+    rng : Generator, int or None
+        Seeds the perturbations (fixed by default, so results are reproducible).
+    eigenvalue_selection : {"enumerate", "horizon"}
+        Perpendicular case. ``"enumerate"`` (the paper, Comment 3): all ``2^n`` choices of
+        the two eigenvalues of ``F^T e^``, positive-definite solutions ranked by residual
+        (and chirality). ``"horizon"``: per F, the eigenvalue whose eigenvector is closest
+        to the line through both epipoles (exact for a perpendicular motion, see
+        :func:`renormalize_fundamental`) ranks first when positive definite; the rest of the
+        enumeration follows in the default order and is still reported.
+    max_combinations : int
+        Above this many combinations a greedy coordinate search on the residual replaces
+        the enumeration.
+    rank_tol : float
+        Relative singular-value tolerance of the rank tests.
+    parallel_tol, perpendicular_tol : float
+        Classification tolerances (``motion="auto"``), see :func:`classify_motion`.
+    chirality_min_fraction : float
+        Fraction of the matches that must be in front of both cameras for a candidate to
+        pass chirality; passing candidates come first, each group ordered by residual.
+
+    Returns
+    -------
+    Calibration
+        ``K`` (K33 = 1) and ``status``: OK; ``RANK_DEFICIENT`` when the stacked constraints
+        cannot determine the 5 unknowns (count in the message and in
+        ``scores["constraint_count"]``); ``NOT_POSITIVE_DEFINITE`` when no candidate DIAC is
+        positive definite; ``DEGENERATE`` when every F is degenerate (pure translation,
+        rotation by pi about the translation, rank < 2) or when excluding the degenerate
+        ones leaves too few constraints; ``NOT_CONVERGED`` when no
+        nonlinear start converged. ``candidates``: every positive-definite candidate with its
+        residual, best first (``info``: eigenvalue choice, scales, or the nonlinear start).
+        ``diagnostics.scores``: ``motion_classes`` and ``classification`` (per F),
+        ``excluded``, ``method``, ``reason``, ``constraints_per_F``, ``constraint_count``,
+        ``numerical_rank``, ``scale_candidates``, ``imag_parts``, ``horizon_residuals``,
+        ``eigenvalue_choice``, ``scales``, ``n_combinations``, ``n_positive_definite``,
+        ``combinations_note``, ``preconditioner``; for the nonlinear method ``starts``
+        (name, least_squares status, cost, evaluations, converged, and ``singular_K`` when
+        the run ended on a singular DIAC, which the scale-free residuals also accept) and
+        ``converged``;
+        ``chirality`` when matches are given. ``diagnostics.singular_values`` are those of the
+        chosen stacked system (linear) or Jacobian (nonlinear).
+
+    Raises
+    ------
+    InputError
+        For fewer than 2 matrices, wrong shapes, NaN/inf, zero matrices, an unknown
+        ``motion`` or ``eigenvalue_selection``, bad ``image_size``, or ``matches`` that do not
+        pair with the Fs.
+
+    Notes
+    -----
+    Linear algorithms (section 3.2): each preconditioned ``F' = T^-T F T^-1`` is divided by
+    its scale ``lambda`` (Theorem 2), the normalized rows (eq. 9, :func:`kruppa_equations`)
+    are stacked, the null vector is the DIAC ``w' = K' K'^T`` up to scale (sign fixed by a
+    positive trace), checked positive definite and factored by an upper-triangular
+    Cholesky; ``K = T^-1 K'``. Each special F gives 2 constraints (Theorem 3), so 3 F are
+    needed; 2 give RANK_DEFICIENT with the count (Figure 1's orbital pair: 4 < 5).
+
+    Nonlinear (eq. 8 with the scale eliminated): per F, the entries of
+    ``U^T F w F^T U`` and ``U^T e^ w e^T U`` normalized to unit length must agree; the 5
+    parameters of ``K'`` are fitted by Levenberg-Marquardt from the linear parallel-case
+    estimate (close for small angles between axis and translation, Figure 10), ``K0``, the
+    prior, and ``n_starts`` perturbations; the lowest-cost converged run wins. Each F gives
+    2 constraints, so at least 3 are needed.
+
+    Degenerate: a skew-symmetric F (pure translation, or rotation by pi about the
+    translation) imposes nothing (Comment 2) and is excluded; pure rotation has no F.
+
+    References
+    ----------
+    Ma, Vidal, Kosecka, Sastry, "Camera self-calibration: renormalization and degeneracy
+    resolution for Kruppa's equations", 2001: Theorems 1-4, section 3.2, Table I.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from selfcal.simulation import ma_protocol
+    >>> from selfcal import calibrate_kruppa
+    >>> trial = ma_protocol("XX-YY-ZZ", 20.0, rng=0)
+    >>> cal = calibrate_kruppa(trial.exact_fundamentals(), image_size=(500, 500))
+    >>> str(cal.status), cal.diagnostics["method"]
+    ('OK', 'linear-parallel')
+    >>> bool(np.allclose(cal.K, trial.K, atol=1e-6))
+    True
+    """
+    Fs_arr = _check_fundamentals(Fs, min_count=2)
+    motion = choice(motion, "motion", _MOTIONS)
+    eigenvalue_selection = choice(eigenvalue_selection, "eigenvalue_selection", _SELECTIONS)
+    pairs = _check_matches(matches, len(Fs_arr))
+    if K0 is not None:
+        K0 = as_matrix(K0, "K0")
+    if int(n_starts) < 0 or int(max_nfev) < 1:
+        raise InputError(f"n_starts, max_nfev: expected n_starts >= 0 and max_nfev >= 1, got "
+                         f"{n_starts} and {max_nfev}")
+    rank_tol = as_positive(rank_tol, "rank_tol")
+    parallel_tol = as_positive(parallel_tol, "parallel_tol")
+    perpendicular_tol = as_positive(perpendicular_tol, "perpendicular_tol")
+    if int(max_combinations) < 1:
+        raise InputError(f"max_combinations: expected >= 1, got {max_combinations}")
+    g = as_rng(rng)
+    n = len(Fs_arr)
+
+    if image_size is not None:
+        T = image_transform(image_size)
+    else:
+        T = scale_transform(pixel_scale_from_fundamentals(Fs_arr))
+    Fps = [transform_fundamental(F, T) for F in Fs_arr]
+
+    cls_scores = [motion_scores(F) for F in Fps]
+    classified = [classify_from_scores(s, parallel_tol, perpendicular_tol, DEGENERATE_TOL)
+                  for s in cls_scores]
+    classes = [c for c, _ in classified]
+    excluded = [i for i, c in enumerate(classes) if c == MotionClass.PURE_ROTATION_OR_DEGENERATE]
+    usable = [i for i in range(n) if i not in excluded]
+    scores: dict[str, Any] = {
+        "motion_classes": [str(c) for c in classes],
+        "classification": [dict(s, reason=why) for s, (_, why) in zip(cls_scores, classified)],
+        "excluded": excluded, "preconditioner": T, "requested_motion": motion,
+    }
+    excl_note = (f"; F {excluded} excluded as degenerate ({classified[excluded[0]][1]})"
+                 if excluded else "")
+    if not usable:
+        return _fail(Status.DEGENERATE,
+                     f"all {n} F are degenerate (skew-symmetric or rank < 2): "
+                     f"{classified[0][1]}; a purely rotating camera needs calibrate_rotating",
+                     scores, "kruppa")
+
+    # -- choose the method --------------------------------------------------------------
+    if motion == "auto":
+        used = {classes[i] for i in usable}
+        if used == {MotionClass.PARALLEL}:
+            method, assumed = "parallel", [MotionClass.PARALLEL] * len(usable)
+            reason = "every usable F is parallel (its epipoles coincide): Theorem 2's " \
+                     "parallel renormalization and the linear algorithm"
+        elif used <= {MotionClass.PARALLEL, MotionClass.PERPENDICULAR}:
+            method = "perpendicular" if MotionClass.PARALLEL not in used else "mixed"
+            assumed = [classes[i] for i in usable]
+            reason = ("every usable F is parallel or perpendicular: each is renormalized by "
+                      "its own class (perpendicular: eigenvalues of F^T e^) and the linear "
+                      "algorithm is used")
+        else:
+            method, assumed = "general", [MotionClass.GENERAL] * len(usable)
+            gen = [i for i in usable if classes[i] == MotionClass.GENERAL]
+            reason = (f"F {gen} show a general motion (neither test passes): no "
+                      "renormalization exists, the nonlinear Kruppa equations are solved")
+    else:
+        method = motion
+        assumed = [{"parallel": MotionClass.PARALLEL, "perpendicular": MotionClass.PERPENDICULAR,
+                    "general": MotionClass.GENERAL}[motion]] * len(usable)
+        reason = f"motion={motion!r} requested by the caller"
+    scores["reason"] = reason + excl_note
+    linear = method != "general"
+    table = NORMALIZED_CONSTRAINTS if linear else UNNORMALIZED_CONSTRAINTS
+    per_f = [0] * n
+    for i, c in zip(usable, assumed):
+        per_f[i] = table[c]
+    count = sum(per_f)
+    scores.update(method=("linear-" + method) if linear else "nonlinear",
+                  constraints_per_F=per_f, constraint_count=count,
+                  constraint_equations="normalized (eq. 9)" if linear
+                  else "unnormalized (eq. 8, scale eliminated)")
+    name = "kruppa-" + scores["method"]
+    if count < 5:
+        # DEGENERATE when the excluded F are the reason for the shortfall
+        status = (Status.DEGENERATE if excluded and count + 2 * len(excluded) >= 5
+                  else Status.RANK_DEFICIENT)
+        return _fail(status,
+                     f"{len(usable)} usable F give at most {count} independent "
+                     f"{scores['constraint_equations']} constraints on omega^-1 < 5 unknowns "
+                     f"(per F {per_f}, Table I){excl_note}; add motions", scores, name)
+
+    Fu = [Fps[i] for i in usable]
+    if linear:
+        return _linear(Fu, usable, assumed, T, scores, name, pairs, Fs_arr,
+                       eigenvalue_selection, max_combinations, rank_tol,
+                       chirality_min_fraction, excl_note)
+    return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, n_starts,
+                      g, rank_tol, chirality_min_fraction, excl_note,
+                      int(max_nfev))
+
+
+_Pairs = list[tuple[np.ndarray, np.ndarray]] | None
+
+
+def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarray,
+                         usable: list[int], min_fraction: float, scores: dict[str, Any]
+                         ) -> list[Candidate]:
+    if pairs is None or not cands:
+        return cands
+    sel = select_by_chirality(cands, [pairs[i][0] for i in usable],
+                              [pairs[i][1] for i in usable], [Fs_arr[i] for i in usable],
+                              min_fraction=min_fraction)
+    scores["chirality"] = {"message": sel.diagnostics.message,
+                           "n_behind": [c.info["n_behind"] for c in sel.candidates],
+                           "passes": [c.info["passes"] for c in sel.candidates]}
+    return list(sel.candidates)
+
+
+def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
+            T: np.ndarray, scores: dict[str, Any], name: str, pairs: _Pairs,
+            Fs_arr: np.ndarray, selection: str, max_combinations: int, rank_tol: float,
+            min_fraction: float, excl_note: str) -> Calibration:
+    scales, imags, horizon = [], [], []
+    for F, c in zip(Fu, assumed):
+        kind = "perpendicular" if c == MotionClass.PERPENDICULAR else "parallel"
+        r = renormalize_fundamental(F, kind)
+        sc, im, hz = list(r.scales), list(r.imag), list(r.horizon_residuals)
+        if len(sc) == 2 and im[0] != 0:  # complex pair: one real part, one candidate
+            sc, im, hz = sc[:1], [abs(im[0])], hz[:1]
+        scales.append(sc)
+        imags.append(im)
+        horizon.append(hz)
+    horizon_choice = [int(np.nanargmin(h)) if len(h) > 1 and np.all(np.isfinite(h)) else 0
+                      for h in horizon]
+    sols, note = solve_linear(Fu, scales, max_combinations)
+    scores.update(scale_candidates=scales, imag_parts=imags, horizon_residuals=horizon,
+                  horizon_choice=horizon_choice, n_combinations=len(sols),
+                  combinations_note=note, eigenvalue_selection=selection)
+    pd = [s for s in sols if s.positive_definite]
+    scores["n_positive_definite"] = len(pd)
+    # Rank first: the exact eigenvalue combination of a critical motion set has a null space
+    # of dimension > 1 whose SVD vector is an arbitrary (often indefinite) member.
+    exact = min(sols, key=lambda s: s.residual)
+    sv_exact = exact.singular_values
+    rank_exact = int(np.sum(sv_exact > rank_tol * sv_exact[0]))
+    if rank_exact < 5:
+        scores.update(eigenvalue_choice=list(exact.choice), scales=list(exact.scales),
+                      numerical_rank=rank_exact)
+        return _fail(Status.RANK_DEFICIENT,
+                     f"the stacked normalized Kruppa system has numerical rank {rank_exact} "
+                     f"< 5 (singular values {np.array2string(sv_exact, precision=3)}, "
+                     f"tolerance {rank_tol:g}): omega^-1 is not determined (a critical motion "
+                     f"set, e.g. orbits about one common centre){excl_note}", scores, name,
+                     singular_values=sv_exact)
+    scores["non_positive_definite_residuals"] = sorted(
+        s.residual for s in sols if not s.positive_definite)
+
+    def to_candidate(s: LinearSolution) -> Candidate:
+        K = intrinsics_from_preconditioned(s.w, T)
+        assert K is not None
+        return Candidate(K=K, residual=s.residual,
+                         info={"eigenvalue_choice": list(s.choice), "scales": list(s.scales),
+                               "smallest_singular_values": s.singular_values[-2:].tolist(),
+                               "horizon": list(s.choice) == horizon_choice})
+
+    pd.sort(key=lambda s: s.residual)
+    cands = _rank_with_chirality([to_candidate(s) for s in pd], pairs, Fs_arr, usable,
+                                 min_fraction, scores)
+    if selection == "horizon":
+        hz = [c for c in cands if c.info["horizon"]]
+        cands = hz + [c for c in cands if not c.info["horizon"]]
+    if not cands:
+        best = min(sols, key=lambda s: s.residual)
+        return _fail(Status.NOT_POSITIVE_DEFINITE,
+                     f"none of the {len(sols)} eigenvalue combinations gives a positive "
+                     f"definite omega^-1 (smallest residual {best.residual:.3g}, "
+                     f"eigenvalues {np.linalg.eigvalsh(best.w).round(6).tolist()})"
+                     f"{excl_note}", scores, name, singular_values=best.singular_values)
+    chosen = next(s for s in pd if list(s.choice) == cands[0].info["eigenvalue_choice"])
+    sv = chosen.singular_values
+    rank = int(np.sum(sv > rank_tol * sv[0]))
+    scores.update(eigenvalue_choice=list(chosen.choice), scales=list(chosen.scales),
+                  numerical_rank=rank)
+    if rank < 5:
+        return _fail(Status.RANK_DEFICIENT,
+                     f"the stacked normalized Kruppa system has numerical rank {rank} < 5 "
+                     f"(singular values {np.array2string(sv, precision=3)}, tolerance "
+                     f"{rank_tol:g}): omega^-1 is not determined{excl_note}",
+                     scores, name, tuple(cands), sv)
+    why = scores["reason"]
+    msg = (f"{scores['method']}: {len(Fu)} F, {scores['constraint_count']} constraints; "
+           f"{len(pd)} of {len(sols)} eigenvalue combinations positive definite; best "
+           f"residual {cands[0].residual:.3g}. Chosen because {why}")
+    return Calibration(K=cands[0].K, status=Status.OK, candidates=tuple(cands), method=name,
+                       diagnostics=Diagnostics(message=msg, configuration=scores["method"],
+                                               singular_values=sv,
+                                               condition_number=float(sv[0] / sv[-2]),
+                                               residual=cands[0].residual, scores=scores))
+
+
+def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
+               scores: dict[str, Any], name: str, pairs: _Pairs, Fs_arr: np.ndarray,
+               image_size: Sequence[float] | None, K0: np.ndarray | None, n_starts: int,
+               g: np.random.Generator, rank_tol: float, min_fraction: float, excl_note: str,
+               max_nfev: int) -> Calibration:
+    starts: list[tuple[str, np.ndarray]] = []
+    # 1. the linear parallel-case estimate (Figure 10: close for moderate axis angles)
+    lin, _ = solve_linear(Fu, [list(renormalize_fundamental(F, "parallel").scales)
+                               for F in Fu])
+    if lin[0].positive_definite:
+        Kp = intrinsics_from_preconditioned(lin[0].w, np.eye(3))
+        if Kp is not None:
+            starts.append(("linear-parallel", Kp))
+    if K0 is not None:
+        Kp = T @ K0
+        starts.append(("K0", Kp / Kp[2, 2]))
+    if image_size is not None:
+        w, h = image_size
+        Kprior = T @ intrinsics(PRIOR_FOCAL_FACTOR * max(w, h), (w / 2.0, h / 2.0))
+    else:
+        Kprior = np.eye(3)  # preconditioned units: f ~ the estimated pixel scale
+    starts.append(("prior", Kprior / Kprior[2, 2]))
+    base = [K for _, K in starts]
+    for k in range(int(n_starts)):
+        Kb = base[k % len(base)]
+        f = 0.5 * (Kb[0, 0] + Kb[1, 1])
+        p = Kb.copy()
+        p[0, 0] *= np.exp(g.normal(0.0, 0.3))
+        p[1, 1] = p[0, 0] * np.exp(g.normal(0.0, 0.05))
+        p[0, 1] = 0.0
+        p[:2, 2] += g.normal(0.0, 0.1 * f, size=2)
+        starts.append((f"perturbed-{k}", p))
+    runs = solve_nonlinear(Fu, starts, max_nfev=max_nfev)
+    scores["starts"] = [{"start": r.start, "status": r.status, "cost": r.cost,
+                         "evaluations": r.nfev, "converged": r.converged,
+                         "singular_K": r.status > 0 and not r.converged} for r in runs]
+    ok = sorted((r for r in runs if r.converged), key=lambda r: r.cost)
+    scores["converged"] = bool(ok)
+    cands: list[Candidate] = []
+    for r in ok:
+        K = np.linalg.solve(T, r.K)
+        K = K / K[2, 2]
+        if any(np.linalg.norm(K - c.K) <= 1e-6 * np.linalg.norm(K) for c in cands):
+            continue
+        cands.append(Candidate(K=K, residual=r.cost, info={"start": r.start,
+                                                           "status": r.status}))
+    if not cands:
+        return _fail(Status.NOT_CONVERGED,
+                     f"none of the {len(runs)} nonlinear starts converged "
+                     f"(statuses {[r.status for r in runs]}){excl_note}", scores, name)
+    cands = _rank_with_chirality(cands, pairs, Fs_arr, usable, min_fraction, scores)
+    best_run = next(r for r in ok if r.start == cands[0].info["start"])
+    sv = best_run.jacobian_singular_values
+    rank = int(np.sum(sv > rank_tol**0.5 * sv[0])) if sv.size else 0
+    scores["numerical_rank"] = rank
+    if rank < 5:
+        return _fail(Status.RANK_DEFICIENT,
+                     f"the Jacobian of the unnormalized Kruppa residuals has rank {rank} < 5 "
+                     f"at the solution: K is not determined{excl_note}", scores, name,
+                     tuple(cands), sv)
+    msg = (f"nonlinear Kruppa: {len(Fu)} F, {scores['constraint_count']} constraints; "
+           f"{len(ok)} of {len(runs)} starts converged, best from {cands[0].info['start']!r} "
+           f"(rms residual {cands[0].residual:.3g}). Chosen because {scores['reason']}")
+    return Calibration(K=cands[0].K, status=Status.OK, candidates=tuple(cands), method=name,
+                       diagnostics=Diagnostics(message=msg, configuration="nonlinear",
+                                               singular_values=sv,
+                                               condition_number=float(sv[0] / sv[-1])
+                                               if sv[-1] > 0 else float("inf"),
+                                               residual=cands[0].residual, scores=scores))
