@@ -238,8 +238,9 @@ def test_too_few_after_excluding_degenerate_is_DEGENERATE():
 
 
 def test_not_positive_definite():
-    """Perpendicular renormalization of general motions (seed pinned): no PD candidate."""
-    g = np.random.default_rng(6)
+    """Perpendicular renormalization of general motions (seed pinned: one of the few of
+    seeds 0..59 for which no combination of the scales is positive definite)."""
+    g = np.random.default_rng(18)
     motions = [(g.normal(size=3), g.normal(size=3)) for _ in range(3)]
     scene = motion_sequence(motions, 25.0, 1.0, g, K=K_GENERAL)
     Fs = [scene.fundamental(0, k) for k in (1, 2, 3)]

@@ -327,7 +327,7 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
         kind = "perpendicular" if c == MotionClass.PERPENDICULAR else "parallel"
         r = renormalize_fundamental(F, kind)
         sc, im, hz = list(r.scales), list(r.imag), list(r.horizon_residuals)
-        if len(sc) == 2 and im[0] != 0:  # complex pair: one real part, one candidate
+        if len(sc) == 2 and im[0] != 0:  # complex pair: one modulus, one candidate
             sc, im, hz = sc[:1], [abs(im[0])], hz[:1]
         scales.append(sc)
         imags.append(im)

@@ -144,7 +144,7 @@ class Renormalization:
         ``F^T e^`` for perpendicular, larger magnitude first). Only ``lambda^2`` matters.
     imag : tuple of float
         Imaginary parts of the eigenvalues (0 for the parallel case, and for real
-        eigenvalues); when non-zero (noise) the real part is in ``scales``.
+        eigenvalues); when non-zero (noise) ``scales`` holds the modulus (signed by the real part).
     epipole : (3,) array
         The unit left epipole ``e`` (``F^T e = 0``) used.
     horizon_residuals : tuple of float
@@ -186,6 +186,13 @@ def _nonzero_eigenvalues(M: np.ndarray) -> tuple[complex, complex]:
     return complex(0.5 * tr, im), complex(0.5 * tr, -im)
 
 
+def _scale_of(mu: complex) -> float:
+    """A real scale from an eigenvalue: a complex pair (noise, or motion far from the
+    perpendicular case) contributes its modulus with the sign of its real part, as the paper
+    reads Figure 10 ("numerically their norm is very close to the norm of F^T T'^ F")."""
+    return float(np.copysign(abs(mu), mu.real)) if mu.imag else float(mu.real)
+
+
 def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormalization:
     """Candidate scales ``lambda`` of F for the special motions (Ma et al. Theorem 2).
 
@@ -202,7 +209,9 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
         ``lambda^2 ||A R^T T||``, which is ``lambda^2`` exactly when ``R^T T = T``).
         ``"perpendicular"``: ``lambda`` is one of the two non-zero eigenvalues of
         ``F^T e^``; which one is not known a priori (Comment 3), both are returned. Under
-        noise they may be complex: the real part is returned and the imaginary part reported.
+        noise (or far from the perpendicular case) they may be complex: the modulus,
+        signed by the real part, is returned and the imaginary part reported. The modulus
+        is what makes the two algorithms agree for phi <= 50 degrees in Figure 10.
 
     Returns
     -------
@@ -258,7 +267,7 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
         y /= ny
         My = M @ y
         horizon = tuple(float(np.linalg.norm(My - mu.real * y) / nM) for mu in mus)
-    return Renormalization("perpendicular", tuple(float(m.real) for m in mus),
+    return Renormalization("perpendicular", tuple(_scale_of(m) for m in mus),
                            tuple(float(m.imag) for m in mus), e, horizon)
 
 

@@ -23,7 +23,7 @@ Solver = Callable[[MaTrial], "np.ndarray | None"]
 def _rotating(trial: MaTrial) -> np.ndarray | None:
     from .. import calibrate_rotating
 
-    cal = calibrate_rotating(trial.homographies())
+    cal = calibrate_rotating(trial.homographies(), image_size=trial.scene.image_size)
     return cal.K if cal else None
 
 
@@ -31,7 +31,8 @@ def _kruppa(motion: str, normalization: str = "isotropic") -> Solver:
     def solve(trial: MaTrial) -> np.ndarray | None:
         from .. import calibrate_kruppa
 
-        cal = calibrate_kruppa(trial.fundamentals(normalization), motion=motion)
+        cal = calibrate_kruppa(trial.fundamentals(normalization), motion=motion,
+                              image_size=trial.scene.image_size)
         return cal.K if cal else None
 
     return solve
@@ -44,7 +45,8 @@ def _kruppa_oracle(motion: str) -> Solver:
     def solve(trial: MaTrial) -> np.ndarray | None:
         from .. import calibrate_kruppa
 
-        cal = calibrate_kruppa(trial.fundamentals(), motion=motion)
+        cal = calibrate_kruppa(trial.fundamentals(), motion=motion,
+                              image_size=trial.scene.image_size)
         if not cal.candidates:
             return None
         errs = [intrinsics_error(trial.K, c.K) for c in cal.candidates]
