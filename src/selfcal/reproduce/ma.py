@@ -153,3 +153,132 @@ def fig10(trials: int, seed: int) -> ExperimentResult:
          "perpendicular algorithm": _kruppa("perpendicular")}, trials, seed,
         "both algorithms close for phi <= 50 degrees, then the perpendicular one degrades",
         "pair k: rotation about e_k, translation cos(phi) e_k + sin(phi) e_(k+1)")
+
+
+def _random_motion(kind: str, g: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A rotation axis and a translation direction of the given class (unit vectors)."""
+    u = g.normal(size=3)
+    u /= np.linalg.norm(u)
+    if kind == "parallel":
+        return u, u
+    t = g.normal(size=3)
+    if kind == "perpendicular":
+        t -= (t @ u) * u
+    return u, t / np.linalg.norm(t)
+
+
+#: Table I of the paper as (unnormalized, normalized) maximum counts.
+PAPER_TABLE1 = {"general": (2, 3), "parallel": (2, 2), "perpendicular": (1, 2)}
+
+
+@experiment("ma-table1", "constraints per F by motion class, measured beside Table I", 20)
+def table1(trials: int, seed: int) -> ExperimentResult:
+    from .. import count_kruppa_constraints
+
+    rows = []
+    for case, (paper_u, paper_n) in PAPER_TABLE1.items():
+        counts_u, counts_n = [], []
+        for t in range(trials):
+            g = trial_rng(seed, t)
+            trial = ma_protocol(case, float(g.uniform(10, 60)), 1.0, 0.0, g,
+                                motions=[_random_motion(case, g)])
+            F = trial.exact_fundamentals()[0]
+            counts_u.append(count_kruppa_constraints(F, trial.K, normalized=False).count)
+            counts_n.append(count_kruppa_constraints(F, trial.K, normalized=True).count)
+        rows.append({"case": case, "unnormalized": int(max(counts_u)),
+                     "normalized": int(max(counts_n)), "paper_unnormalized": paper_u,
+                     "paper_normalized": paper_n,
+                     "all_trials_equal": bool(len(set(counts_u)) == 1 and
+                                              len(set(counts_n)) == 1)})
+    return ExperimentResult(
+        "ma-table1", "Ma et al. Table I: independent constraints on omega^-1 from one F",
+        [], "", [], "general (2, 3), parallel (2, 2), perpendicular (1, 2)",
+        "numerical rank of the Jacobian at the true calibration, random motions of each "
+        "class, rotation 10-60 deg; the perpendicular unnormalized count is 2, not 1: "
+        "Corollary 1's proof drops the (u, u) entry (1 - gamma^2) u^T Y u, which vanishes "
+        "only once gamma = 1 is imposed (docs/kruppa.md)", rows=rows)
+
+
+def _numeric_jacobian(fun: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                      h: float = 1e-6) -> np.ndarray:
+    cols = []
+    for i in range(len(x)):
+        d = np.zeros_like(x)
+        d[i] = h
+        cols.append((fun(x + d) - fun(x - d)) / (2 * h))
+    return np.column_stack(cols)
+
+
+def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
+                ) -> tuple[int, int, int]:
+    """Ranks of the Jacobians, in the 6 entries of omega^-1 at the truth, of the scale-free
+    Kruppa equations (8) alone, stacked with the extra equation (14)/(15), and of (15)
+    alone (non-zero: the extra equation does constrain omega, just nothing new)."""
+    from ..geometry import hat, vee
+
+    iu = np.triu_indices(3)
+    Es = [K.T @ F @ K for F in Fs]  # calibrated frame: the solution is omega^-1 = I (Lemma 3)
+
+    def sym(v: np.ndarray) -> np.ndarray:
+        W = np.zeros((3, 3))
+        W[iu] = v
+        return W + np.triu(W, 1).T
+
+    def kruppa(v: np.ndarray) -> np.ndarray:
+        W, out = sym(v), []
+        for E in Es:
+            e = np.linalg.svd(E)[0][:, -1]
+            a = (E @ W @ E.T).ravel()
+            b = (hat(e) @ W @ hat(e).T).ravel()
+            out.append(a / np.linalg.norm(a) - b / np.linalg.norm(b))
+        return np.concatenate(out)
+
+    def extra(v: np.ndarray) -> np.ndarray:
+        W, out = sym(v), []
+        Wi = np.linalg.inv(W)
+        for E in Es:
+            e = np.linalg.svd(E)[0][:, -1]
+            a = (E @ W @ E.T).ravel()
+            b = (hat(e) @ W @ hat(e).T).ravel()
+            lam2 = a @ b / (b @ b)  # the Kruppa ratio of eq. (8)
+            alpha = vee(E.T @ hat(e) @ E)  # F^T T'^ F = lambda^2 (A R^T T)^, eq. (14)
+            out.append((lam2**2 * (e @ Wi @ e) - alpha @ Wi @ alpha) / (alpha @ Wi @ alpha))
+        return np.array(out)
+
+    v0 = np.eye(3)[iu]
+    Jk = _numeric_jacobian(kruppa, v0)
+    Je = _numeric_jacobian(extra, v0)
+
+    def rank(J: np.ndarray) -> int:
+        s = np.linalg.svd(J, compute_uv=False)
+        return int(np.sum(s > tol * s[0]))
+
+    return rank(Jk), rank(np.vstack([Jk, Je])), rank(Je)
+
+
+@experiment("ma-eq15", "the extra equation (14)/(15) is dependent on Kruppa's equations", 20)
+def eq15(trials: int, seed: int) -> ExperimentResult:
+    rows = []
+    for case in ("general", "parallel", "perpendicular"):
+        for n in (1, 2):
+            grew = 0
+            ranks = set()
+            alone = set()
+            for t in range(trials):
+                g = trial_rng(seed, t)
+                trial = ma_protocol(case, float(g.uniform(10, 60)), 1.0, 0.0, g,
+                                    motions=[_random_motion(case, g) for _ in range(n)])
+                rk, rb, re_ = _eq15_ranks(trial.exact_fundamentals(), trial.K)
+                ranks.add((rk, rb))
+                alone.add(re_)
+                grew += rb > rk
+            rows.append({"case": case, "fundamentals": n,
+                         "rank_kruppa": sorted({r[0] for r in ranks}),
+                         "rank_with_eq15": sorted({r[1] for r in ranks}),
+                         "rank_eq15_alone": sorted(alone),
+                         "trials_where_rank_grew": grew, "trials": trials})
+    return ExperimentResult(
+        "ma-eq15", "Ma et al. section 3.3: is eq. (15) independent of Kruppa's equations?",
+        [], "", [], "dependent: the stacked rank does not grow",
+        "Jacobian ranks (central differences, relative tolerance 1e-6) in the 6 entries of "
+        "omega^-1 at the truth, in the calibrated frame", rows=rows)
