@@ -20,6 +20,7 @@ __version__ = "0.1.0"
 # Solvers load on first use (as scikit-image does), so ``import selfcal`` stays light and
 # the optional OpenCV is imported only by the functions that use it.
 _LAZY = {
+    "ImageCalibration": "pipeline",
     "calibrate_images": "pipeline",
     "calibrate_kruppa": "kruppa",
     "calibrate_rotating": "rotation",
