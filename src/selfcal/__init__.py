@@ -29,7 +29,9 @@ _LAZY = {
     "estimate_focal_lengths": "refinement",
     "estimate_fundamental": "fundamental",
     "estimate_homography": "fundamental",
+    "focal_lengths_bougnoux": "focal",
     "focal_lengths_from_fundamental": "focal",
+    "focal_lengths_newsam": "focal",
     "fundamental_7pt": "fundamental",
     "fundamental_8pt": "fundamental",
     "homography_dlt": "fundamental",
@@ -39,6 +41,8 @@ _LAZY = {
     "sampson_error": "fundamental",
     "select_by_chirality": "kruppa",
     "shared_focal_from_fundamental": "focal",
+    "shared_focal_newsam": "focal",
+    "shared_focal_sturm": "focal",
 }
 
 

@@ -26,6 +26,9 @@ def as_float_array(a: object, name: str) -> np.ndarray:
 
 
 def require_finite(arr: np.ndarray, name: str) -> np.ndarray:
+    # min and max propagate NaN and reach inf: no boolean temporary on the common path
+    if arr.size and np.isfinite(arr.min()) and np.isfinite(arr.max()):
+        return arr
     if not np.all(np.isfinite(arr)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
         raise InputError(f"{name}: expected finite values, got {bad} NaN or inf entries")

@@ -1,0 +1,325 @@
+"""Focal lengths from one F: accuracy, degeneracy, throughput; side by side with PoseLib.
+
+    python benchmarks/focal_two_view.py [--quick] [--trials N] [--out PATH] [--seed S]
+
+Tables:
+
+* ``accuracy``: general two-view motion (640x480, principal points at the centre, focal
+  lengths uniform in 600..1200 px, shared or varying), Gaussian noise 0, 0.5, 1, 2 px on 100
+  points, F by the normalized 8-point algorithm or by the robust estimator with 20 %
+  outliers. Relative focal error (both cameras pooled for the two-focal methods) over the
+  cases where the method returned a number: median and p90 in %, and the % of cases with no
+  number (ours: a status other than OK, with its reason; PoseLib: NaN, 0 or negative).
+  ``silent`` counts results that are OK but not a finite positive number (must be 0).
+* ``poselib_failures``: for every case where PoseLib answered NaN, 0 or a negative focal,
+  the status we gave.
+* ``degeneracy_class_i``: a verging stereo head (coplanar optical axes, class (i)) whose second
+  camera is tilted out of the plane by 0..20 deg, 1 px noise, 8-point F: the focal error of
+  the two-focal estimate (raw f^2, whatever the status) binned by the class-(i) score; the
+  threshold (selfcal.focal.DEGENERACY_THRESHOLD) is read off this curve.
+* ``degeneracy_shared``: the shared-focal quadratic on verging heads with 0..16 deg of
+  vergence asymmetry (symmetric vergence is degenerate), 1 px noise.
+* ``mu_roots``: how often the roots of (39) satisfy mu1 < -1 < mu2 (the paper's observation).
+* ``throughput``: solves per second, batch (one call on N matrices) and per call; every
+  path is single-threaded (elementwise numpy), i.e. one core. Best of 3 runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import selfcal  # noqa: E402
+from _harness import report  # noqa: E402
+from selfcal.fundamental import estimate_fundamental, fundamental_8pt  # noqa: E402
+from selfcal.geometry import hat, intrinsics  # noqa: E402
+from selfcal.simulation import (  # noqa: E402
+    add_noise,
+    add_outliers,
+    general_motion,
+    verging_stereo_head,
+)
+
+try:  # optional, for the side-by-side only
+    import poselib
+except ImportError:  # pragma: no cover
+    poselib = None
+
+PP = (320.0, 240.0)
+NOISES = (0.0, 0.5, 1.0, 2.0)
+
+
+def _pct(x: float) -> float | str:
+    """A percentage, or "inf" when more than the quantile's share of estimates is imaginary."""
+    return float(x * 100) if np.isfinite(x) else "inf"
+
+
+def _stats(err: np.ndarray, failed: np.ndarray) -> dict[str, float]:
+    e = err[~failed]
+    return {"median_%": float(np.median(e) * 100) if e.size else np.nan,
+            "p90_%": float(np.percentile(e, 90) * 100) if e.size else np.nan,
+            "failed_%": float(np.mean(failed) * 100)}
+
+
+def _poselib_focals(F: np.ndarray, pp: tuple[float, float], iterative: bool = False
+                    ) -> tuple[float, float]:
+    c1, c2 = poselib.focals_from_fundamental(F, np.array(pp), np.array(pp))
+    if iterative:
+        c1, c2, _ = poselib.focals_from_fundamental_iterative(F, c1, c2)
+    return float(c1.focal()), float(c2.focal())
+
+
+def _bad(f: float) -> bool:
+    return not (np.isfinite(f) and f > 0)
+
+
+def accuracy(trials: int, rng: np.random.Generator) -> tuple[list[dict], list[dict]]:
+    rows: list[dict[str, Any]] = []
+    failures: dict[str, int] = {}
+    for mode in ("shared", "varying"):
+        for source in ("8pt", "robust-20%"):
+            for noise in NOISES:
+                Fs, f1s, f2s = [], [], []
+                for _ in range(trials):
+                    f1 = rng.uniform(600, 1200)
+                    f2 = f1 if mode == "shared" else rng.uniform(600, 1200)
+                    scene = general_motion(rng, K1=intrinsics(f1, PP), K2=intrinsics(f2, PP))
+                    x1 = add_noise(scene.project(0), noise, rng)
+                    x2 = add_noise(scene.project(1), noise, rng)
+                    if source == "8pt":
+                        F = fundamental_8pt(x1, x2)
+                    else:
+                        x1, x2, _ = add_outliers(x1, x2, 0.2, scene.image_size, rng)
+                        fr = estimate_fundamental(x1, x2, threshold=max(1.0, 2.6 * noise),
+                                                  rng=rng)
+                        if not fr:
+                            continue
+                        F = fr.F
+                    Fs.append(F)
+                    f1s.append(f1)
+                    f2s.append(f2)
+                F, f1, f2 = np.array(Fs), np.array(f1s), np.array(f2s)
+                base = {"mode": mode, "F": source, "noise_px": noise, "n": len(F)}
+                for method in ("newsam", "bougnoux"):
+                    r = selfcal.focal_lengths_from_fundamental(F, PP, PP, method)
+                    err = np.concatenate([np.abs(r.f1 / f1 - 1), np.abs(r.f2 / f2 - 1)])
+                    failed = np.concatenate([~r.ok, ~r.ok])
+                    silent = int(np.sum(r.ok & ~(np.isfinite(r.f1) & (r.f1 > 0)
+                                                 & np.isfinite(r.f2) & (r.f2 > 0))))
+                    rows.append({**base, "method": method, **_stats(err, failed),
+                                 "silent": silent})
+                if poselib is not None:
+                    for it in (False, True):
+                        pf = np.array([_poselib_focals(G, PP, it) for G in F])
+                        bad = np.array([_bad(a) or _bad(b) for a, b in pf])
+                        err = np.concatenate([np.abs(pf[:, 0] / f1 - 1), np.abs(pf[:, 1] / f2 - 1)])
+                        rows.append({**base, "method": "poselib-iterative" if it else "poselib",
+                                     **_stats(err, np.concatenate([bad, bad])), "silent": None})
+                        if not it and bad.any():
+                            r = selfcal.focal_lengths_from_fundamental(F[bad], PP, PP)
+                            for st, cf in zip(r.status, r.diagnostics.configuration):
+                                key = f"{st}: {cf}" if cf else f"{st}"
+                                failures[key] = failures.get(key, 0) + 1
+                if mode == "shared":
+                    for method in ("newsam", "sturm"):
+                        r = selfcal.shared_focal_from_fundamental(F, PP, method)
+                        silent = int(np.sum(r.ok & ~(np.isfinite(r.f) & (r.f > 0))))
+                        rows.append({**base, "method": f"shared-{method}",
+                                     **_stats(np.abs(r.f / f1 - 1), ~r.ok), "silent": silent})
+                print(f"accuracy {mode} {source} {noise} px done", file=sys.stderr)
+    fail_rows = [{"our status where poselib gives NaN/0/negative": k, "cases": v}
+                 for k, v in sorted(failures.items(), key=lambda kv: -kv[1])]
+    return rows, fail_rows
+
+
+def _raw_error(r: Any, f1: float, f2: float) -> float:
+    q1, q2 = r.diagnostics["f1_squared"], r.diagnostics["f2_squared"]
+    if not (q1 > 0 and q2 > 0 and np.isfinite(q1) and np.isfinite(q2)):
+        return np.inf
+    return max(abs(np.sqrt(q1) / f1 - 1), abs(np.sqrt(q2) / f2 - 1))
+
+
+def degeneracy_class_i(trials: int, rng: np.random.Generator) -> list[dict]:
+    scores, errors, flagged = [], [], []
+    for elevation in (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0):
+        for _ in range(trials):
+            f1, f2 = rng.uniform(600, 1200, 2)
+            v = rng.uniform(3.0, 12.0, 2)
+            scene = verging_stereo_head(tuple(v), rng, K1=intrinsics(f1, PP),
+                                        K2=intrinsics(f2, PP), n_points=100,
+                                        elevation_deg=elevation * rng.choice([-1.0, 1.0]))
+            F = fundamental_8pt(add_noise(scene.project(0), 1.0, rng),
+                                add_noise(scene.project(1), 1.0, rng))
+            r = selfcal.focal_lengths_from_fundamental(F, PP, PP)
+            scores.append(r.diagnostics["class_i"])
+            errors.append(_raw_error(r, f1, f2))
+            flagged.append(r.status == selfcal.Status.DEGENERATE)
+    scores, errors, flagged = map(np.array, (scores, errors, flagged))
+    edges = [0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, np.inf]
+    rows = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (scores >= lo) & (scores < hi)
+        if not m.any():
+            continue
+        e = errors[m]
+        rows.append({"class_i_score": f"[{lo:g}, {hi:g})", "n": int(m.sum()),
+                     "median_err_%": _pct(np.sort(e)[int(0.5 * (len(e) - 1))]),
+                     "p90_err_%": _pct(np.sort(e)[int(0.9 * (len(e) - 1))]),
+                     "imaginary_%": float(np.mean(~np.isfinite(e)) * 100),
+                     "flagged_%": float(np.mean(flagged[m]) * 100)})
+    return rows
+
+
+def degeneracy_shared(trials: int, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    for asym in (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0):
+        score, err, status = [], [], []
+        for _ in range(trials):
+            f = rng.uniform(600, 1200)
+            v0 = rng.uniform(2.0, 8.0)
+            scene = verging_stereo_head((v0, v0 + asym), rng, focal=f, n_points=100)
+            F = fundamental_8pt(add_noise(scene.project(0), 1.0, rng),
+                                add_noise(scene.project(1), 1.0, rng))
+            r = selfcal.shared_focal_from_fundamental(F, PP)
+            score.append(r.diagnostics["shared_score"])
+            q = r.diagnostics["f_squared"]
+            err.append(abs(np.sqrt(q) / f - 1) if q > 0 else np.inf)
+            status.append(str(r.status))
+        err = np.array(err)
+        exact = selfcal.shared_focal_from_fundamental(
+            verging_stereo_head((5.0, 5.0 + asym), 0, focal=800.0).fundamental(0, 1), PP)
+        rows.append({"asymmetry_deg": asym, "shared_score_median": float(np.median(score)),
+                     "median_err_%": _pct(np.sort(err)[int(0.5 * (len(err) - 1))]),
+                     "p90_err_%": _pct(np.sort(err)[int(0.9 * (len(err) - 1))]),
+                     "OK_%": float(np.mean(np.array(status) == "OK") * 100),
+                     "noise_free": f"{exact.status}" + (
+                         f" (rel err {abs(exact.f / 800 - 1):.1e})" if exact else "")})
+    return rows
+
+
+def random_F(n: int, rng: np.random.Generator, shared: bool = False
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    a, b, c, d = q.T
+    R = np.stack([a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c),
+                  2 * (b * c + a * d), a * a - b * b + c * c - d * d, 2 * (c * d - a * b),
+                  2 * (b * d - a * c), 2 * (c * d + a * b), a * a - b * b - c * c + d * d],
+                 -1).reshape(n, 3, 3)
+    t = rng.normal(size=(n, 3))
+    f1 = rng.uniform(300, 3000, n)
+    f2 = f1 if shared else rng.uniform(300, 3000, n)
+
+    def K(f):
+        k = np.zeros((n, 3, 3))
+        k[:, 0, 0] = k[:, 1, 1] = f
+        k[:, 0, 2], k[:, 1, 2], k[:, 2, 2] = PP[0], PP[1], 1.0
+        return k
+
+    F = np.linalg.inv(K(f2)).transpose(0, 2, 1) @ hat(t) @ R @ np.linalg.inv(K(f1))
+    return F, f1, f2
+
+
+def mu_roots(n: int, rng: np.random.Generator) -> list[dict]:
+    F, f, _ = random_F(n, rng, shared=True)
+    r = selfcal.shared_focal_from_fundamental(F, PP)
+    d = r.diagnostics
+    quad = ~d["linear"] & (r.status != selfcal.Status.DEGENERATE)
+    holds = (d["mu_lo"] < -1) & (d["mu_hi"] > -1)
+    return [{"configurations": n, "quadratic_case": int(quad.sum()),
+             "mu1<-1<mu2": int(holds[quad].sum()),
+             "frequency": float(holds[quad].mean()),
+             "recovered_exactly": int(np.sum(np.abs(r.f[quad] / f[quad] - 1) < 1e-9))}]
+
+
+def _best_rate(fn: Any, n: int, repeats: int = 3) -> tuple[float, float]:
+    """Best of ``repeats``: solves per wall-clock second and per CPU second of this process
+    (the latter is what one core delivers when other processes share the machine)."""
+    fn()
+    wall = cpu = np.inf
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return n / wall, n / cpu
+
+
+def throughput(n_batch: int, n_call: int, rng: np.random.Generator) -> list[dict]:
+    F, _, _ = random_F(n_batch, rng)
+    rows = []
+    for label, fn in (
+            ("newsam", lambda: selfcal.focal_lengths_from_fundamental(F, PP, PP, "newsam")),
+            ("bougnoux", lambda: selfcal.focal_lengths_from_fundamental(F, PP, PP, "bougnoux")),
+            ("shared-newsam", lambda: selfcal.shared_focal_from_fundamental(F, PP, "newsam")),
+            ("shared-sturm", lambda: selfcal.shared_focal_from_fundamental(F, PP, "sturm"))):
+        wall, cpu = _best_rate(fn, n_batch)
+        rows.append({"path": "batch", "method": label, "n": n_batch,
+                     "M_solves_per_cpu_s": cpu / 1e6, "M_solves_per_wall_s": wall / 1e6})
+    Fc = list(F[:n_call])
+
+    def per_call(call: Any) -> Any:
+        return lambda: [call(G) for G in Fc]
+
+    calls = [("newsam", lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP)),
+             ("bougnoux", lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP,
+                                                                          "bougnoux")),
+             ("shared-newsam", lambda G: selfcal.shared_focal_from_fundamental(G, PP))]
+    if poselib is not None:
+        pp = np.array(PP)
+        calls += [("poselib", lambda G: poselib.focals_from_fundamental(G, pp, pp)),
+                  ("poselib-iterative", lambda G: _poselib_focals(G, PP, True))]
+    for label, call in calls:
+        wall, cpu = _best_rate(per_call(call), n_call, 2)
+        rows.append({"path": "per call", "method": label, "n": n_call,
+                     "M_solves_per_cpu_s": cpu / 1e6, "M_solves_per_wall_s": wall / 1e6})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer trials, smaller batches")
+    ap.add_argument("--trials", type=int, help="trials per accuracy cell and sweep step")
+    ap.add_argument("--out", help="JSON output path (default benchmarks/results/...)")
+    ap.add_argument("--seed", type=int, default=20260512)
+    ap.add_argument("--only", nargs="+", metavar="TABLE",
+                    help="run only these tables (accuracy, degeneracy, mu_roots, throughput)")
+    args = ap.parse_args(argv)
+    trials = args.trials or (40 if args.quick else 300)
+    n_batch, n_call = (200_000, 5_000) if args.quick else (1_000_000, 20_000)
+    rng = np.random.default_rng(args.seed)
+    t0 = time.perf_counter()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    want = set(args.only or ("accuracy", "degeneracy", "mu_roots", "throughput"))
+    tables: dict[str, list[dict]] = {}
+    if "accuracy" in want:
+        tables["accuracy"], tables["poselib_failures"] = accuracy(trials, rng)
+    if "degeneracy" in want:
+        tables["degeneracy_class_i"] = degeneracy_class_i(max(trials // 3, 20), rng)
+        tables["degeneracy_shared"] = degeneracy_shared(max(trials // 3, 20), rng)
+    if "mu_roots" in want:
+        tables["mu_roots"] = mu_roots(10_000, rng)
+    if "throughput" in want:
+        tables["throughput"] = throughput(n_batch, n_call, rng)
+    params = {"trials": trials, "seed": args.seed, "n_batch": n_batch, "n_call": n_call,
+              "quick": args.quick, "principal_point": PP, "image": [640, 480],
+              "degeneracy_threshold": selfcal.focal.DEGENERACY_THRESHOLD,
+              "shared_threshold": selfcal.focal.SHARED_THRESHOLD,
+              "seconds": round(time.perf_counter() - t0, 1), "load_average_1min": load}
+    report("focal_two_view", tables, params, out=args.out,
+           key_fields={"accuracy": ["mode", "F", "noise_px", "method"],
+                       "throughput": ["path", "method"],
+                       "degeneracy_class_i": ["class_i_score"],
+                       "degeneracy_shared": ["asymmetry_deg"]})
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,223 @@
+"""Newsam, Huynh, Brooks and Pan (1996): two focal lengths from one F by a 3x3 linear system,
+its two degeneracy factors, and the quadratic for a shared focal length.
+
+Every function here works on a *conditioned* F (principal points at the origin, pixels divided
+by the conditioning scale, ``||f3|| = 1``; see :mod:`selfcal.focal.api`) given as its nine
+entries in row-major order, numpy arrays (elementwise over a batch) or Python floats, through
+a back end ``xp`` (:mod:`selfcal.focal._backend`). The public, validated entry points are
+:func:`selfcal.focal_lengths_from_fundamental` and :func:`selfcal.shared_focal_from_fundamental`.
+
+Conventions. The paper writes image points ``q = (x, y, -f)`` (``A = diag(1, 1, -1/f)``) and
+``m'^T F m = 0`` with F's right factor ``A^-1`` belonging to the unprimed camera. selfcal's
+``x2^T F x1 = 0`` with ``F = K2^-T [t]x R K1^-1`` has the same structure: the right factor
+belongs to the camera of ``x1``, so the paper's ``f`` is our ``f1`` and ``f'`` our ``f2``. The
+sign of ``-f`` never matters because only ``A A^T = I + (f^-2 - 1) i3 i3^T`` (16) and
+``A'^-T A'^-1 = I + (f'^2 - 1) i3 i3^T`` (17) enter, i.e. ``f1^2`` and ``f2^2``.
+
+The linear system (26), in any orthonormal basis ``(e1, e2)`` of ``u3^perp``
+(the paper uses ``u1, u2``, in which the left-hand side is diagonal)::
+
+    P F F^T P = w1 a a^T + w2 (b b^T + c^2 P) + w3 P,     a = P f3, b = P i3, c = u3 . i3
+
+with ``P = I - u3 u3^T``, ``w1 = -mu = 1 - f1^-2``, ``w2 = lambda nu``, ``w3 = lambda`` (22).
+Its traceless part is two equations in ``w1, w2`` whose determinant is, up to sign,
+``(a . b) (u3 . (a x b))``: the factors (28) and (29) of ``det C`` (27). Contracting with
+``a a_perp^T + a_perp a^T`` and ``b b_perp^T + b_perp b^T`` (``x_perp = u3 x x``) isolates each
+unknown (Cramer's rule, basis-free), and the trace gives ``w3``::
+
+    w1 = -(i3^T S b_perp) / D,      w2 = (f3^T S (u3 x f3)) / D,     D = (a . b)(u3 . (f3 x i3))
+    2 w3 = (s1^2 + s2^2) - w1 |a|^2 - w2 (1 + c^2)
+    f1^2 = 1 / (1 - w1)   (18, 22),      f2^2 = 1 + w2 / w3   (19, 22)
+
+with ``S = F F^T``. This is exactly the solution of the paper's ``C w = s`` (verified against
+the literal SVD construction, :func:`newsam_linear_system`, in the tests) without forming the
+basis ``u1, u2``.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+__all__ = ["degeneracy_factors", "newsam_linear_system", "shared_quadratic",
+           "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
+
+_SQRT2 = float(np.sqrt(2.0))
+
+
+def degeneracy_factors(xp: Any, A: tuple, dec: SimpleNamespace) -> SimpleNamespace:
+    """The two factors of ``det C`` (27) and their scale-free scores.
+
+    Returns ``D28 = a . b`` (= F33 of the rank-2 F, eq. 31) and ``D29 = u3 . (f3 x i3)``
+    (= +-(29), eq. 33: g orthogonal to i3 iff f3, i3, u3 are coplanar), in the paper's
+    conditioning ``||f3|| = 1`` (so ``|D28|, |D29|`` are the paper's factors, and
+    ``|det C| = |D28 D29|``), and the symmetric scale-free scores
+
+    * ``class_i = sqrt(2) |F33| / ||F||`` and ``class_ii = sqrt(2) |u3 . (f3 x i3)| / ||F||``
+      (F the rank-2 F, ``||F||^2 = s1^2 + s2^2``). When the conditioning scale equals both
+      focal lengths, F is an essential matrix with ``||F|| = sqrt(2) |t|`` and
+      ``class_i = |det[t/|t|, z1, z2]| = sin(t, z1) sin(t, z2) |sin phi|``,
+      ``class_ii = |z1p . z2p| = sin(t, z1) sin(t, z2) |cos phi|``, with ``z1, z2`` the optical
+      axes, ``z_kp`` their components perpendicular to the baseline and ``phi`` the angle
+      between those: class (i) is ``phi = 0`` (axes and baseline coplanar), class (ii)
+      ``phi = 90 deg``, and both vanish when the baseline is along an optical axis.
+    """
+    _, _, a13, _, _, a23, _, _, a33 = A
+    nx, ny, nz = dec.n
+    nf3 = nx * a13 + ny * a23 + nz * a33
+    D28 = a33 - nf3 * nz
+    D29 = nx * a23 - ny * a13
+    T = dec.trS - dec.lam3
+    inv = xp.div(_SQRT2, xp.sqrt(T))
+    return SimpleNamespace(D28=D28, D29=D29, nf3=nf3, T=T, class_i=abs(D28) * inv,
+                           class_ii=abs(D29) * inv)
+
+
+def translation_score(xp: Any, A: tuple, rho: Any = 1.0) -> Any:
+    """Norm of the diagonal and of the symmetric part of the upper-left block of a conditioned
+    F, relative to ``||F||``, after rescaling pixels by ``1 / rho`` (``rho`` = the focal
+    length in conditioned units, so that no block is scaled away): zero for a pure translation
+    (R = I) whatever the focal lengths, as ``K2^-T [t]x K1^-1`` has that pattern at every
+    scale; about the rotation angle otherwise."""
+    a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
+    r2 = rho * rho
+    tl = r2 * r2 * (a11 * a11 + a12 * a12 + a21 * a21 + a22 * a22)
+    off = r2 * (a13 * a13 + a23 * a23 + a31 * a31 + a32 * a32)
+    pt = r2 * r2 * (a11 * a11 + a22 * a22 + 0.5 * (a12 + a21) * (a12 + a21)) + a33 * a33
+    return xp.sqrt(xp.div(pt, tl + off + a33 * a33)) * _SQRT2
+
+
+def two_focal_closed_form(xp: Any, A: tuple, dec: SimpleNamespace, fac: SimpleNamespace
+                          ) -> tuple[Any, Any]:
+    """``(f1^2, f2^2)`` in conditioned units: the solution of (26) by Cramer's rule.
+
+    See the module docstring. Non-finite where ``det C = 0`` (``D28 D29 = 0``).
+    """
+    _, _, a13, _, _, a23, _, _, a33 = A
+    nx, ny, nz = dec.n
+    S11, S12, S13, S22, S23, S33 = dec.S11, dec.S12, dec.S13, dec.S22, dec.S23, dec.S33
+    # i3^T S (u3 x i3) = b^T S b_perp: S u3 = s3^2 u3 and b_perp is orthogonal to u3
+    bSb = ny * S13 - nx * S23
+    g1 = S11 * a13 + S12 * a23 + S13 * a33
+    g2 = S12 * a13 + S22 * a23 + S23 * a33
+    g3 = S13 * a13 + S23 * a23 + S33 * a33
+    # f3^T S (u3 x f3) = u3 . (f3 x S f3)
+    aSa = nx * (a23 * g3 - a33 * g2) + ny * (a33 * g1 - a13 * g3) + nz * (a13 * g2 - a23 * g1)
+    D = fac.D28 * fac.D29
+    w1 = -xp.div(bSb, D)
+    w2 = xp.div(aSa, D)
+    a_sq = a13 * a13 + a23 * a23 + a33 * a33 - fac.nf3 * fac.nf3
+    w3 = 0.5 * (fac.T - w1 * a_sq - w2 * (1.0 + nz * nz))
+    return xp.div(1.0, 1.0 - w1), 1.0 + xp.div(w2, w3)
+
+
+def newsam_linear_system(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's ``C`` and ``s`` of (26), literally, from the SVD of conditioned F's.
+
+    Parameters
+    ----------
+    F : (3, 3) or (N, 3, 3) array
+        Conditioned fundamental matrices (principal points at the origin, pixels scaled so the
+        focal lengths are of order 1); they are rescaled here to ``||f3|| = 1`` as the paper
+        recommends (end of its section 3).
+
+    Returns
+    -------
+    C : (..., 3, 3) array
+    s : (..., 3) array
+        ``C w = s`` with ``w = (w1, w2, w3)`` of (22): ``f1^2 = 1 / (1 - w1)`` (18) for the
+        camera of ``x1`` and ``f2^2 = 1 + w2 / w3`` (19) for the camera of ``x2``.
+    """
+    F = np.asarray(F, dtype=np.float64)
+    F = F / np.linalg.norm(F[..., :, 2], axis=-1)[..., None, None]
+    U, sig, _ = np.linalg.svd(F)
+    u1, u2, u3 = U[..., :, 0], U[..., :, 1], U[..., :, 2]
+    f3 = F[..., :, 2]
+    a1 = np.sum(u1 * f3, axis=-1)
+    a2 = np.sum(u2 * f3, axis=-1)
+    b1, b2, c = u1[..., 2], u2[..., 2], u3[..., 2]
+    one, zero = np.ones_like(a1), np.zeros_like(a1)
+    C = np.stack([np.stack([a1 * a1, b1 * b1 + c * c, one], -1),
+                  np.stack([a2 * a1, b1 * b2, zero], -1),
+                  np.stack([a2 * a2, b2 * b2 + c * c, one], -1)], -2)
+    s = np.stack([sig[..., 0] ** 2, zero, sig[..., 1] ** 2], -1)
+    return C, s
+
+
+def shared_quadratic(pp: SimpleNamespace) -> tuple[Any, Any, Any]:
+    """Coefficients ``(a, b, c)`` of ``a mu^2 + b mu + c = 0`` (39), ``mu = f^-2 - 1`` (18).
+
+    From the in-plane singular pairs (:func:`selfcal.focal._svd.plane_pairs`):
+    ``c = s1^2 - s2^2``, ``b = (u1z^2 + v1z^2) s1^2 - (u2z^2 + v2z^2) s2^2``,
+    ``a = (u1z v1z s1 - u2z v2z s2) F33``, with ``s_k v_kz = u_k . f3``.
+    """
+    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
+    b = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1 - pp.s2sq * pp.u2z * pp.u2z - pp.a2 * pp.a2
+    c = pp.s1sq - pp.s2sq
+    return a, b, c
+
+
+def _kruppa_residual(xp: Any, pp: SimpleNamespace, mu: Any) -> Any:
+    """Relative residual of the off-diagonal entries of (36) at ``mu``.
+
+    With ``X = F W F^T W``, ``W = I + mu i3 i3^T``, (36) says ``u_i^T X u_j = lambda delta_ij``
+    for i, j in {1, 2}; (39) is the diagonal difference. The residual is
+    ``(|X12| + |X21|) / (|X11| + |X22|)``, zero at a true solution.
+    """
+    uu = pp.u1z * pp.u2z
+    aa = pp.a1 * pp.a2
+    e12 = mu * (pp.s1sq * uu + aa + mu * pp.a1 * pp.u2z * pp.F33)
+    e21 = mu * (pp.s2sq * uu + aa + mu * pp.u1z * pp.a2 * pp.F33)
+    d11 = pp.s1sq + mu * (pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1) + (
+        mu * mu * pp.u1z * pp.a1 * pp.F33)
+    d22 = pp.s2sq + mu * (pp.s2sq * pp.u2z * pp.u2z + pp.a2 * pp.a2) + (
+        mu * mu * pp.u2z * pp.a2 * pp.F33)
+    return xp.div(abs(e12) + abs(e21), abs(d11) + abs(d22))
+
+
+def solve_shared_quadratic(xp: Any, pp: SimpleNamespace, linear_tol: float
+                           ) -> SimpleNamespace:
+    """Roots of (39) and the documented choice among them.
+
+    * The mu^2 coefficient carries ``F33`` (factor 28): when ``|a| <= linear_tol (|b| + |c|)``
+      (class-(i) heads, where F33 = 0) the linear equation ``b mu + c = 0`` is solved instead.
+    * Otherwise both roots, by the cancellation-free formula ``q = -(b + sign(b) sqrt(b^2 -
+      4ac)) / 2``, ``mu = q / a, c / q`` (the second tends to the linear root as a -> 0).
+    * A root is admissible when it is real, finite and ``mu > -1`` (``f^2 = 1 / (1 + mu) > 0``).
+      The paper observes ``mu1 < -1 < mu2``, i.e. exactly one admissible root. If both are
+      admissible, the one with the smaller off-diagonal residual of (36) is taken
+      (:func:`_kruppa_residual`); if none is, the real root with the smaller residual is
+      reported (raw ``f^2 <= 0``).
+
+    Returns ``mu`` (chosen), ``valid`` (admissible), ``mu_lo <= mu_hi`` (all real roots,
+    NaN where absent), ``residual``, ``derivative = |p'(mu)|`` (``|b|`` when linear),
+    ``linear`` and the coefficients.
+    """
+    a, b, c = shared_quadratic(pp)
+    nan = xp.nan
+    lin = abs(a) <= linear_tol * (abs(b) + abs(c))
+    disc = b * b - 4.0 * a * c
+    real = disc >= 0.0
+    q = -0.5 * (b + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b))
+    r_a = xp.div(q, a)
+    r_b = xp.where(q == 0.0, r_a, xp.div(c, q))
+    r_lin = -xp.div(c, b)
+    mu_a = xp.where(lin, r_lin, xp.where(real, r_a, nan))
+    mu_b = xp.where(lin, nan, xp.where(real, r_b, nan))
+    fin_a = xp.isfinite(mu_a)
+    fin_b = xp.isfinite(mu_b)
+    ok_a = fin_a & (mu_a > -1.0)
+    ok_b = fin_b & (mu_b > -1.0)
+    res_a = _kruppa_residual(xp, pp, mu_a)
+    res_b = _kruppa_residual(xp, pp, mu_b)
+    better_b = res_b < res_a
+    # admissible first; among equals, the smaller residual; a NaN root never wins
+    pick_b = xp.where(ok_a == ok_b, fin_b & (better_b | xp.logical_not(fin_a)), ok_b)
+    mu = xp.where(pick_b, mu_b, mu_a)
+    lo_b = mu_b < mu_a
+    return SimpleNamespace(
+        mu=mu, valid=ok_a | ok_b, residual=xp.where(pick_b, res_b, res_a),
+        derivative=abs(xp.where(lin, b, 2.0 * a * mu + b)), linear=lin,
+        mu_lo=xp.where(lo_b, mu_b, mu_a), mu_hi=xp.where(lo_b, mu_a, mu_b), a=a, b=b, c=c)

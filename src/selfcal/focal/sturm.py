@@ -1,0 +1,107 @@
+"""Sturm's shared focal length (2001; Sturm, Cheng, Chen and Poo 2005), the reference method.
+
+Derived here from Hartley's SVD form of the Kruppa equations. With
+``F = U diag(s1, s2, 0) V^T`` (x2^T F x1 = 0) and the dual image of the absolute conic
+``w* = diag(f^2, f^2, 1)`` of both cameras (principal points at the origin)::
+
+    u2^T w* u2 / (s1^2 v1^T w* v1) = -u1^T w* u2 / (s1 s2 v1^T w* v2)
+                                   =  u1^T w* u1 / (s2^2 v2^T w* v2).
+
+With ``x = f^2``, ``u^T w* u = x (1 - u_z^2) + u_z^2`` for a unit u, and
+``u1^T w* u2 = (1 - x) u1z u2z``. Cross-multiplying the first two ratios, and the last two,
+gives ``(1 - x)`` times an equation *linear* in x; the factor ``x = 1`` is spurious (it makes
+the middle ratio 0/0) and is divided out::
+
+    L1:  x [s2 v1z v2z (1 - u2z^2) + s1 u1z u2z (1 - v1z^2)] + u2z v1z (s1 u1z v1z + s2 u2z v2z) = 0
+    L2:  x [s2 u1z u2z (1 - v2z^2) + s1 v1z v2z (1 - u1z^2)] + u1z v2z (s1 u1z v1z + s2 u2z v2z) = 0
+
+solved together in least squares. The first and last ratios give a quadratic
+``s1^2 (u1^T w* u1)(v1^T w* v1) = s2^2 (u2^T w* u2)(v2^T w* v2)`` in x that has no spurious
+root.
+
+Which equation is used (Sturm, Cheng, Chen and Poo discuss all three; this is the reference's
+documented choice): the quadratic, which on exact data from 2 x 10^4 random configurations had
+exactly one positive root every time; if it has two, the one that better satisfies L1, L2
+(or, where F is nearly essential at the conditioning scale, the one nearer x = 1).
+The linear solution is used when the quadratic gives no usable root. The linear equations
+vanish on Newsam's class (i) (coplanar optical axes, e.g. a verging stereo head), where one of
+``u1, u2`` and one of ``v1, v2`` is orthogonal to ``i3``; dividing out ``(1 - x)`` also makes
+them meaningless when the focal length equals the conditioning scale (x = 1: F is then an
+essential matrix and its singular basis is arbitrary), which the quadratic does not mind.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Any
+
+__all__ = ["sturm_closed_form"]
+
+
+def sturm_closed_form(xp: Any, pp: SimpleNamespace, threshold: float, linear_tol: float
+                      ) -> SimpleNamespace:
+    """``f^2`` (conditioned units) from the in-plane singular pairs of a conditioned F.
+
+    Returns a namespace: ``fsq``; ``quadratic_score = x |Q'(x)| / ||F||^2`` at the chosen root
+    of the quadratic Q (its relative sensitivity: ``delta x / x ~ delta Q / (x Q'(x))``);
+    ``linear_score = sqrt(A1^2 + A2^2) / ||F||`` (size of the x-coefficients of L1, L2);
+    ``score`` (that of the equation used); ``residual`` (of L1, L2 at the estimate, relative to
+    the size of their coefficients); ``valid`` (an estimate with f^2 > 0 from an equation whose
+    score is at least ``threshold``), ``ambiguous`` (two positive roots that L1, L2 cannot
+    separate), ``degenerate`` (neither equation determines x).
+    """
+    s1 = xp.sqrt(pp.s1sq)
+    s2 = xp.sqrt(pp.s2sq)
+    u1z, u2z = pp.u1z, pp.u2z
+    v1z = xp.div(pp.a1, s1)
+    v2z = xp.div(pp.a2, s2)
+    common = s1 * u1z * v1z + s2 * u2z * v2z
+    A1 = s2 * v1z * v2z * (1.0 - u2z * u2z) + s1 * u1z * u2z * (1.0 - v1z * v1z)
+    B1 = u2z * v1z * common
+    A2 = s2 * u1z * u2z * (1.0 - v2z * v2z) + s1 * v1z * v2z * (1.0 - u1z * u1z)
+    B2 = u1z * v2z * common
+    norm2 = A1 * A1 + A2 * A2
+    x_lin = -xp.div(A1 * B1 + A2 * B2, norm2)
+    lin_score = xp.sqrt(xp.div(norm2, pp.T))
+    coef = xp.sqrt(norm2 + B1 * B1 + B2 * B2)
+
+    def lin_res(x: Any) -> Any:
+        return xp.div(abs(A1 * x + B1) + abs(A2 * x + B2), coef)
+
+    # quadratic: s1^2 (x p1 + u1z^2)(x q1 + v1z^2) = s2^2 (x p2 + u2z^2)(x q2 + v2z^2)
+    p1, q1 = 1.0 - u1z * u1z, 1.0 - v1z * v1z
+    p2, q2 = 1.0 - u2z * u2z, 1.0 - v2z * v2z
+    c2 = pp.s1sq * p1 * q1 - pp.s2sq * p2 * q2
+    c1 = pp.s1sq * (p1 * v1z * v1z + q1 * u1z * u1z) - pp.s2sq * (p2 * v2z * v2z + q2 * u2z * u2z)
+    c0 = pp.s1sq * u1z * u1z * v1z * v1z - pp.s2sq * u2z * u2z * v2z * v2z
+    lin = abs(c2) <= linear_tol * (abs(c1) + abs(c0))
+    disc = c1 * c1 - 4.0 * c2 * c0
+    q = -0.5 * (c1 + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1))
+    real = disc >= 0.0
+    xa = xp.where(lin, -xp.div(c0, c1), xp.where(real, xp.div(q, c2), xp.nan))
+    xb = xp.where(lin | xp.logical_not(real), xp.nan, xp.div(c0, q))
+    pos_a = xp.isfinite(xa) & (xa > 0.0)
+    pos_b = xp.isfinite(xb) & (xb > 0.0)
+    # two positive roots: the one that better satisfies L1, L2; but where s1 ~ s2 (F nearly
+    # essential at this scale, so x = 1 nearly solves Q and the singular basis that L1, L2
+    # depend on is arbitrary) the one nearer x = 1
+    essential = (pp.s1sq - pp.s2sq) <= 1e-6 * pp.T
+    prefer_b = xp.where(essential, abs(xb - 1.0) < abs(xa - 1.0), lin_res(xb) < lin_res(xa))
+    pick_b = pos_b & (xp.logical_not(pos_a) | prefer_b)
+    x_q = xp.where(pick_b, xb, xa)
+    q_score = xp.div(x_q * abs(xp.where(lin, c1, 2.0 * c2 * x_q + c1)), pp.T)
+    q_ok = (pos_a | pos_b) & (q_score >= threshold)
+    two = pos_a & pos_b
+    lin_ok = (lin_score >= threshold) & (x_lin > 0.0) & xp.isfinite(x_lin)
+    ambiguous = q_ok & two & xp.logical_not(lin_score >= threshold)
+    use_q = q_ok & xp.logical_not(ambiguous)
+    fsq = xp.where(use_q, x_q, x_lin)
+    valid = use_q | lin_ok
+    score = xp.where(use_q, q_score, xp.where(lin_ok, lin_score,
+                                              xp.maximum(xp.where(xp.isfinite(q_score),
+                                                                  q_score, 0.0), lin_score)))
+    degenerate = xp.logical_not(valid | ambiguous) & xp.logical_not(
+        (q_score >= threshold) | (lin_score >= threshold))
+    return SimpleNamespace(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
+                           score=score, residual=lin_res(fsq), valid=valid,
+                           ambiguous=ambiguous, degenerate=degenerate)
