@@ -12,7 +12,8 @@ from selfcal.reproduce import EXPERIMENTS, run_experiment
 
 FEW_TRIALS = 2
 EXACT_PERCENT = 1e-6  # K error at zero noise, in percent
-FIGURES = sorted(n for n in EXPERIMENTS if n not in ("ma-table1", "ma-eq15"))
+TABLES = ("ma-table1", "ma-eq15", "newsam-mu-roots")
+FIGURES = sorted(n for n in EXPERIMENTS if n not in TABLES)
 
 
 def test_list_names_every_experiment(capsys):
@@ -71,3 +72,18 @@ def test_results_are_deterministic():
 def test_unknown_experiment_is_bad_input(capsys):
     assert main(["reproduce", "ma-fig99", "--trials", "1"]) == 2
     assert "expected one of" in capsys.readouterr().err
+
+
+def test_mu_roots_claim_holds_and_the_root_is_true():
+    (row,) = run_experiment("newsam-mu-roots", trials=500).rows
+    assert row["quadratic"] > 0.95 * row["configurations"]
+    assert row["mu1_lt_-1_lt_mu2"] == row["quadratic"] == row["admissible_root_is_true"]
+
+
+def test_coplanar_axes_defeat_two_focals_not_the_shared_quadratic():
+    res = run_experiment("newsam-degeneracy", trials=3)
+    at0 = res.x.index(0.0)
+    shared, two = res.series
+    assert two.failures[at0] == 3  # every trial reported degenerate, none with a number
+    assert shared.failures[at0] < 3
+    assert res.extra["class_i_score_median"][at0] < 1e-6
