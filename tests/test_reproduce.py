@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from selfcal.cli.main import main
+from selfcal.focal import DEGENERACY_THRESHOLD
 from selfcal.reproduce import EXPERIMENTS, run_experiment
 
 FEW_TRIALS = 2
@@ -86,4 +87,5 @@ def test_coplanar_axes_defeat_two_focals_not_the_shared_quadratic():
     shared, two = res.series
     assert two.failures[at0] == 3  # every trial reported degenerate, none with a number
     assert shared.failures[at0] < 3
-    assert res.extra["class_i_score_median"][at0] < 1e-6
+    assert res.extra["class_i_score_median"][at0] < DEGENERACY_THRESHOLD  # noisy F: not 0
+    assert res.extra["class_i_score_median"][0] > DEGENERACY_THRESHOLD
