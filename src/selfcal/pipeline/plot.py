@@ -1,0 +1,66 @@
+"""A PNG of a calibration: the focal length of every pair, the fused and final estimates."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .result import ImageCalibration
+
+__all__ = ["plot_calibration"]
+
+
+def plot_calibration(result: ImageCalibration, path: str | Path,
+                     ground_truth: float | None = None) -> Path:
+    """Write a figure of ``result`` to ``path`` (PNG; matplotlib, imported lazily).
+
+    Left: each pair's focal length with its one-sigma bar (rejected pairs in grey at the
+    bottom, labelled with their verdict), the final estimate as a band of +- 1 std, and the
+    ground truth when given. Right: matches and F-inliers per pair.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    pairs = list(result.pairs)
+    labels = [f"({p.i},{p.j})" for p in pairs]
+    y = np.arange(len(pairs))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 0.45 * max(len(pairs), 4) + 1.8),
+                                  gridspec_kw={"width_ratios": [3, 1]}, sharey=True)
+    if result and result.focal is not None:
+        f, s = result.focal, result.focal_std or 0.0
+        ax.axvspan(f - s, f + s, color="tab:blue", alpha=0.15, label="estimate +- 1 std")
+        ax.axvline(f, color="tab:blue", lw=1.5)
+    if ground_truth is not None:
+        ax.axvline(ground_truth, color="tab:green", ls="--", lw=1.5, label="ground truth")
+    xs = [p.focal for p in pairs if p.focal is not None]
+    lo = min(xs) if xs else (result.focal or 1.0)
+    for k, p in enumerate(pairs):
+        if p.focal is not None:
+            color = "tab:blue" if p.used else "0.6"
+            ax.errorbar(p.focal, k, xerr=p.focal_std or 0.0, fmt="o", color=color, capsize=3)
+        if not p.used:
+            ax.annotate(p.verdict + ": " + (p.rejected or "")[:60], (lo, k), fontsize=7,
+                        color="0.35", va="center")
+    ax.set_yticks(y, labels)
+    ax.invert_yaxis()
+    ax.set_xlabel("focal length (px)")
+    ax.set_title(f"{result.status}: " + (f"f = {result.focal:.1f} +- "
+                                         f"{(result.focal_std or 0):.1f} px"
+                                         if result and result.focal else "no estimate"),
+                 fontsize=10)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc="lower right")
+    ax2.barh(y - 0.2, [p.num_matches for p in pairs], height=0.4, label="matches",
+             color="0.7")
+    ax2.barh(y + 0.2, [p.num_inliers for p in pairs], height=0.4, label="F-inliers",
+             color="tab:orange")
+    ax2.set_xlabel("count")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
