@@ -15,7 +15,7 @@ from selfcal.simulation import add_noise, add_outliers, general_motion, verging_
 # Tolerances in one place.
 EXACT_REL = 1e-6  # the matrix goes through a text file (repr floats: exact to ~1e-16)
 NOISY_REL = 0.10  # robust F from 0.3 px noise and 20 % outliers
-PP = (320.0, 240.0)
+PP = (319.5, 239.5)  # the centre of a 640x480 image, selfcal.geometry.image_center
 
 
 def write_matrix(path: Path, F: np.ndarray) -> str:

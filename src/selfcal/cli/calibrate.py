@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if result and args.colmap:
         from ..datasets import write_colmap_cameras
 
-        write_colmap_cameras(args.colmap, result.K, result.image_size)
+        write_colmap_cameras(args.colmap, result.K, result.image_size, pixel_centers=True)
     if args.plot:
         from ..pipeline.plot import plot_calibration
 

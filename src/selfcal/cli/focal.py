@@ -71,12 +71,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _principal_points(args: argparse.Namespace, x1: np.ndarray | None, x2: np.ndarray | None
                       ) -> tuple[tuple[float, float], tuple[float, float], str]:
     from ..errors import InputError
+    from ..geometry import image_center
 
     if args.pp1 is not None:
         pp1 = args.pp1
         source = "given"
     elif args.image_size is not None:
-        pp1 = (args.image_size[0] / 2.0, args.image_size[1] / 2.0)
+        pp1 = image_center(args.image_size)
         source = "image centre"
     elif x1 is not None:
         pp1 = tuple(0.5 * (x1.min(axis=0) + x1.max(axis=0)))

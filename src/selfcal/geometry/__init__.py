@@ -16,6 +16,7 @@ from .epipolar import (
 from .intrinsics import (
     diac_from_intrinsics,
     iac_from_intrinsics,
+    image_center,
     intrinsics,
     intrinsics_error,
     intrinsics_from_diac,
@@ -24,7 +25,7 @@ from .intrinsics import (
     normalize_intrinsics,
     normalize_sl3,
 )
-from .normalization import homogeneous, normalization_transform
+from .normalization import homogeneous, image_transform, normalization_transform
 from .rotation import axis_angle_from_rotation, hat, rotation_about, rotation_from_axis_angle, vee
 
 __all__ = [
@@ -40,6 +41,8 @@ __all__ = [
     "hat",
     "homogeneous",
     "iac_from_intrinsics",
+    "image_center",
+    "image_transform",
     "intrinsics",
     "intrinsics_error",
     "intrinsics_from_diac",

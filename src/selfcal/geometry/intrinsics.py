@@ -15,6 +15,7 @@ from ..errors import InputError
 
 __all__ = [
     "diac_from_intrinsics",
+    "image_center",
     "iac_from_intrinsics",
     "intrinsics",
     "intrinsics_error",
@@ -26,6 +27,18 @@ __all__ = [
 ]
 
 _FLIP = np.eye(3)[::-1]  # exchange matrix J: J L J is upper triangular when L is lower
+
+
+def image_center(image_size: tuple[float, float]) -> tuple[float, float]:
+    """Centre of a ``(width, height)`` image, ``((w - 1) / 2, (h - 1) / 2)``.
+
+    selfcal's pixel convention is OpenCV's: the centre of the top-left pixel is (0, 0)
+    (COLMAP puts it at (0.5, 0.5); :func:`selfcal.datasets.write_colmap_cameras` converts).
+    """
+    w, h = as_vector(image_size, "image_size", 2)
+    if w <= 0 or h <= 0:
+        raise InputError(f"image_size: expected a positive (width, height), got {(w, h)}")
+    return (float(w) - 1.0) / 2.0, (float(h) - 1.0) / 2.0
 
 
 def intrinsics(f: float, principal_point: tuple[float, float] = (0.0, 0.0), *,

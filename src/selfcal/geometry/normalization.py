@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["homogeneous", "normalization_transform"]
+__all__ = ["homogeneous", "image_transform", "normalization_transform"]
 
 
 def homogeneous(x: np.ndarray) -> np.ndarray:
@@ -61,3 +61,16 @@ def normalization_transform(x: np.ndarray, method: str = "isotropic", name: str 
         return T
     raise InputError(
         f"normalization: expected 'isotropic', 'non-isotropic' or 'none', got {method!r}")
+
+
+def image_transform(image_size: tuple[float, float]) -> np.ndarray:
+    """``T`` moving the image centre to the origin and the longer side to ``[-1, 1]``.
+
+    The preconditioning of every solver that works from F or H alone (no points): a pixel
+    transform ``x' = T x`` maps ``K' = T K``, ``F' = T^-T F T^-1`` and ``H' = T H T^-1``.
+    """
+    from .intrinsics import image_center
+
+    cx, cy = image_center(image_size)
+    s = 2.0 / max(float(image_size[0]), float(image_size[1]))
+    return np.array([[s, 0.0, -s * cx], [0.0, s, -s * cy], [0.0, 0.0, 1.0]])

@@ -11,13 +11,9 @@ work on the primed quantities and return ``K = T^-1 K'``, which is upper triangu
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
-from .._checks import as_vector
-from ..errors import InputError
-from ..geometry import intrinsics_from_diac, is_positive_definite
+from ..geometry import image_transform, intrinsics_from_diac, is_positive_definite  # noqa: F401
 
 __all__: list[str] = []
 
@@ -86,15 +82,6 @@ def null_vector(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def positive_trace(v: np.ndarray) -> np.ndarray:
     """Flip the sign of a symmetric 6-vector so that its matrix has a positive trace."""
     return -v if v[0] + v[3] + v[5] < 0 else v
-
-
-def image_transform(image_size: Sequence[float]) -> np.ndarray:
-    """``T`` moving the image centre to the origin and the longer side to ``[-1, 1]``."""
-    w, h = as_vector(image_size, "image_size", 2)
-    if w <= 0 or h <= 0:
-        raise InputError(f"image_size: expected a positive (width, height), got {(w, h)}")
-    s = 2.0 / max(w, h)
-    return np.array([[s, 0.0, -s * w / 2.0], [0.0, s, -s * h / 2.0], [0.0, 0.0, 1.0]])
 
 
 def scale_transform(L: float) -> np.ndarray:

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._checks import as_matrix, as_point_pair, as_positive, as_rng, choice
 from ..errors import InputError
-from ..geometry import intrinsics
+from ..geometry import image_center, intrinsics
 from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ._linalg import (
     image_transform,
@@ -418,7 +418,7 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
         starts.append(("K0", Kp / Kp[2, 2]))
     if image_size is not None:
         w, h = image_size
-        Kprior = T @ intrinsics(PRIOR_FOCAL_FACTOR * max(w, h), (w / 2.0, h / 2.0))
+        Kprior = T @ intrinsics(PRIOR_FOCAL_FACTOR * max(w, h), image_center(image_size))
     else:
         Kprior = np.eye(3)  # preconditioned units: f ~ the estimated pixel scale
     starts.append(("prior", Kprior / Kprior[2, 2]))

@@ -26,6 +26,7 @@ import numpy as np
 
 from .._checks import as_rng
 from ..errors import InputError
+from ..geometry import image_center
 from ..results import Diagnostics, Status
 from .exif import ExifInfo, read_exif
 from .features import DEFAULT_MAX_SIDE, Features, detect_features, load_image, match_features
@@ -144,7 +145,7 @@ def _principal_point(principal_point: Any, size: tuple[int, int]) -> tuple[tuple
                                                                             bool]:
     """(pp, estimate?) from the ``principal_point`` option."""
     w, h = size
-    centre = ((w - 1) / 2.0, (h - 1) / 2.0)
+    centre = image_center(size)
     if isinstance(principal_point, str):
         if principal_point in ("center", "centre"):
             return centre, False
@@ -528,7 +529,7 @@ def _calibrate_general(general: list[PairReport], reports: list[PairReport],
     sens = 0.0
     # an assumed image-centre principal point is a model error the covariance ignores; a
     # principal point the caller states (x, y) is taken as known
-    if pp == ((size[0] - 1) / 2.0, (size[1] - 1) / 2.0):
+    if pp == image_center(size):
         sens = _pp_sensitivity(works, reports, pp, ASSUMED_PP_STD * max(size), shared, size,
                                scores["threshold"])
     scores["principal_point_sensitivity"] = sens
@@ -601,7 +602,7 @@ def _calibrate_general(general: list[PairReport], reports: list[PairReport],
     K = np.array([[f_ref, 0.0, pp[0]], [0.0, f_ref, pp[1]], [0.0, 0.0, 1.0]])
     used = [r for r in reports if r.used]
     dropped = [r for r in reports if not r.used]
-    centre = ((size[0] - 1) / 2.0, (size[1] - 1) / 2.0)
+    centre = image_center(size)
     if pp_estimated:
         pp_text = "principal point estimated"
     elif estimate_pp:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..geometry import image_transform
 from ..results import Status
 
 __all__ = [
@@ -153,9 +154,7 @@ def skew_fraction(F: np.ndarray, image_size: tuple[int, int]) -> float:
     skew-symmetric), whatever the translation direction and focal length; the same affine
     normalization of both images keeps that property and makes the number scale-free.
     """
-    w, h = image_size
-    s = 2.0 / max(w, h)
-    T = np.array([[s, 0.0, -s * (w - 1) / 2], [0.0, s, -s * (h - 1) / 2], [0.0, 0.0, 1.0]])
+    T = image_transform(image_size)
     Ti = np.linalg.inv(T)
     Fn = Ti.T @ F @ Ti
     return float(np.linalg.norm(Fn + Fn.T) / (2.0 * np.linalg.norm(Fn)))

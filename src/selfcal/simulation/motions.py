@@ -52,6 +52,7 @@ def _default_K(K: np.ndarray | None, image_size: tuple[int, int], focal: float) 
     if K is not None:
         return np.asarray(K, dtype=np.float64)
     w, h = image_size
+    # (w/2, h/2): half a pixel off the image centre, as real principal points are off it
     return intrinsics(focal, (w / 2.0, h / 2.0))
 
 
