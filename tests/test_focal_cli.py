@@ -60,15 +60,16 @@ def test_fundamental_human_summary(tmp_path, capsys, rng):
     assert "status: OK" in out and "f1 = 700" in out and "camera of x1" in out
 
 
+    # the simulated head has its principal point at (w/2, h/2) = (320, 240)
 def test_shared_on_a_verging_head(tmp_path, capsys):
     F = verging_stereo_head((5.0, 12.0), 0, focal=800.0).fundamental(0, 1)
     path = write_matrix(tmp_path / "F.txt", F)
-    code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "319.5,239.5"])
+    code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "320,240"])
     assert code == 3 and out["status"] == "DEGENERATE"  # two focal lengths: class (i)
     assert out["diagnostics"]["configuration"] == "coplanar optical axes"
     assert out["f1"] is None
     for method in ("newsam", "sturm"):
-        code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "319.5,239.5",
+        code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "320,240",
                                       "--shared", "--method", method])
         assert code == 0 and abs(out["f"] / 800.0 - 1) < EXACT_REL
         assert out["f1"] == out["f2"] == out["f"]
