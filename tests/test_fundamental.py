@@ -406,8 +406,13 @@ def test_without_opencv_auto_falls_back_and_magsac_explains(rng, monkeypatch):
 def fake_opencv(find_fundamental):
     """A stand-in for the cv2 module with just what estimate_fundamental uses."""
     error = type("error", (Exception,), {})
+
+    def find_homography(p1, p2, method, threshold, maxIters, confidence):  # noqa: N803
+        return None, None  # "no homography": the plane hint is then None
+
     return types.SimpleNamespace(USAC_MAGSAC=38, error=error,
-                                 findFundamentalMat=find_fundamental)
+                                 findFundamentalMat=find_fundamental,
+                                 findHomography=find_homography)
 
 
 def test_magsac_inliers_are_recomputed_with_our_sampson_error(rng, monkeypatch):

@@ -23,7 +23,7 @@ from ._ransac import (
     run_ransac,
 )
 from .errors import sampson_distances
-from .homography import ransac_homography
+from .homography import homography_transfer_error, ransac_homography
 from .linear import (
     NORMALIZATIONS,
     RANK_TOL,
@@ -49,20 +49,32 @@ PLANE_INLIER_RATIO = 0.9
 PLANE_MAX_ITERATIONS = 100
 
 
-def _plane_hint(x1: np.ndarray, x2: np.ndarray, threshold: float, rng: np.random.Generator
-                ) -> float | None:
-    """Fraction of the F-inliers explained by one homography (None if none can be fitted)."""
+def _plane_hint(x1: np.ndarray, x2: np.ndarray, threshold: float, rng: np.random.Generator,
+                cv2: Any = None) -> float | None:
+    """Fraction of the F-inliers explained by one homography (None if none can be fitted).
+
+    With OpenCV its USAC homography fit is used (about 0.3 ms for 200 points, against ~20 ms
+    for the numpy RANSAC, which would otherwise dominate :func:`estimate_fundamental`); the
+    fraction is always measured with our own transfer error.
+    """
     if len(x1) < 5:
         return None
+    thr = PLANE_THRESHOLD_FACTOR * threshold
+    if cv2 is not None:
+        H, _ = cv2.findHomography(x1, x2, cv2.USAC_MAGSAC, thr, maxIters=PLANE_MAX_ITERATIONS,
+                                  confidence=0.99)
+        if H is None or not np.all(np.isfinite(H)):
+            return None
+        return float(np.mean(homography_transfer_error(H, x1, x2) < thr))
     try:
         outcome = ransac_homography(
-            x1, x2, threshold=PLANE_THRESHOLD_FACTOR * threshold, confidence=0.99,
-            max_iterations=PLANE_MAX_ITERATIONS, rng=rng, normalization="isotropic")
+            x1, x2, threshold=thr, confidence=0.99, max_iterations=PLANE_MAX_ITERATIONS,
+            rng=rng, normalization="isotropic")
     except InputError:
         return None
     if outcome.residuals is None:
         return None
-    return float(np.mean(outcome.residuals < PLANE_THRESHOLD_FACTOR * threshold))
+    return float(np.mean(outcome.residuals < thr))
 
 
 def _ransac_fundamental(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confidence: float,
@@ -259,7 +271,7 @@ def estimate_fundamental(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
                    f"{threshold:g} px Sampson distance, RMS {rms:.3g} px, "
                    f"{iteration_note(used, fit.num_iterations)}")
     configuration = None
-    ratio = _plane_hint(x1[mask], x2[mask], threshold, gen)
+    ratio = _plane_hint(x1[mask], x2[mask], threshold, gen, cv2)
     scores["homography_inlier_ratio"] = ratio
     if ratio is not None and ratio >= PLANE_INLIER_RATIO:
         configuration = "dominant plane or pure rotation"
