@@ -326,8 +326,10 @@ def analyze_pair(i: int, j: int, x1: np.ndarray, x2: np.ndarray, *,
 
     Notes
     -----
-    The focal length of a pair is the closed form with a bootstrap std when the closed form
-    succeeds. When it is DEGENERATE with a score of at least :data:`RESCUE_FRACTION` of its
+    The focal length of a pair is the closed form when the closed form succeeds, with the
+    larger of its bootstrap std and the two-view maximum-likelihood std; the pair is dropped
+    when the maximum-likelihood estimate finds f undetermined (a closed form can pass its
+    threshold close to a degenerate configuration, as on an orbit). When it is DEGENERATE with a score of at least :data:`RESCUE_FRACTION` of its
     threshold (nearly degenerate only), the two-view maximum-likelihood estimate with its
     covariance std is used instead, and the pair is still dropped when that does not
     determine f either. A pair whose relative std exceeds :data:`MAX_RELATIVE_STD` is
@@ -436,6 +438,20 @@ def analyze_pair(i: int, j: int, x1: np.ndarray, x2: np.ndarray, *,
         if failures > 0.5:
             rejected = (f"ill-conditioned: the closed form fails on {100 * failures:.0f} % of "
                         "bootstrap resamples of the inliers")
+        else:
+            # A closed form can pass its threshold close to a degenerate configuration and
+            # its bootstrap std then understates the error (an orbit is one: coplanar axes,
+            # symmetric vergence). The likelihood's curvature is the second opinion.
+            ml = maximum_likelihood_focal(x1i, x2i, principal_point, shared_focal,
+                                          image_size, threshold, rng)
+            if not ml:
+                rejected = (f"the maximum-likelihood estimate does not determine f "
+                            f"({ml.status}: {ml.diagnostics.message})")
+            elif shared_focal:
+                values["focal_std"] = max(values["focal_std"], float(ml.f_std))
+            else:
+                scores["focal1_std"] = max(scores["focal1_std"], float(ml.f1_std))
+                scores["focal2_std"] = max(scores["focal2_std"], float(ml.f2_std))
     else:
         # a near-degenerate closed form: the maximum-likelihood estimate may still pin f down
         score = _degeneracy_score(res, shared_focal)
