@@ -569,6 +569,8 @@ def _detail(code: int, v: dict[str, Any], threshold: float) -> str:
     if code in (S_DEGENERATE, S_TRANSLATION):
         return f"score {v['shared_score']:.3g} < threshold {threshold:g}"
     if code == S_IMAGINARY:
+        if not np.isfinite(v["f_squared"]):  # no real root at all, not a negative one
+            return "the quadratic (39) has complex roots"
         return f"f^2 = {v['f_squared']:.4g} px^2"
     return ""
 
