@@ -540,3 +540,17 @@ def test_estimate_focal_lengths_bad_input(views):
 def test_public_names_resolve():
     assert selfcal.estimate_focal_lengths is estimate_focal_lengths
     assert selfcal.refine_calibration is refine_calibration
+
+
+def test_a_diverging_start_is_a_status_not_a_crash():
+    """Regression: a poor linear start at 4 px (fx = 42 against 250) once made the Schur
+    complement overflow and numpy's eigh raise; now it is a falsy result with a reason."""
+    from selfcal.reproduce._runner import trial_rng
+
+    trial = ma_protocol("XY-YZ-ZX", 20.0, 1.0, 4.0, trial_rng(0, 2))
+    start = selfcal.calibrate_kruppa(trial.fundamentals(), motion="perpendicular",
+                                     image_size=(500, 500))
+    assert start and start.K[0, 0] < 100  # the bad start this test is about
+    cal = selfcal.refine_calibration(list(trial.observations), start, model="full")
+    assert not cal and cal.status == Status.DEGENERATE
+    assert "diverged" in cal.diagnostics.message

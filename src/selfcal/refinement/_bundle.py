@@ -415,9 +415,18 @@ def covariance(problem: Problem, x: np.ndarray, residuals: np.ndarray | None = N
     mask = np.repeat(used[problem.point], 2)
     ss = float(r[mask] @ r[mask])
     sigma = float(np.sqrt(ss / dof)) if dof > 0 else float("nan")
+    undetermined = Covariance(np.full_like(S, np.inf), sigma, dof, float("inf"), True)
+    if not np.all(np.isfinite(S)):  # a diverged solution (points at infinity, say)
+        return undetermined
     d = np.sqrt(np.clip(np.diag(S), 1e-300, None))
-    Ss = S / np.outer(d, d)
-    lam, Q = np.linalg.eigh(Ss)
+    with np.errstate(over="ignore", invalid="ignore"):
+        Ss = S / np.outer(d, d)
+    if not np.all(np.isfinite(Ss)):
+        return undetermined
+    try:
+        lam, Q = np.linalg.eigh(Ss)
+    except np.linalg.LinAlgError:
+        return undetermined
     lmax = max(lam[-1], 1e-300)
     floor = lmax * SINGULAR_RELATIVE_EIGENVALUE
     singular = bool(lam[0] <= floor)

@@ -88,7 +88,8 @@ def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular:
     rel_d = dict(zip(names, rel.tolist()))
     if singular:
         return False, std_d, rel_d, ("the normal equations are singular in the intrinsics: "
-                                     "the configuration does not determine them")
+                                     "the configuration does not determine them, or the "
+                                     "solution diverged from its start (see the RMS error)")
     bad = [n for n, r in rel_d.items() if not np.isfinite(r) or r > max_relative_std]
     if bad:
         worst = max(bad, key=lambda n: rel_d[n])

@@ -13,29 +13,61 @@ from collections.abc import Callable
 import numpy as np
 
 from ..geometry import intrinsics_error
+from ..results import Calibration
 from ..simulation import MaTrial, ma_protocol
 from ._runner import ExperimentResult, experiment, summarize, trial_rng
 
 NOISE_LEVELS = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0]
+REFINED = "refined (maximum likelihood, beyond the paper)"
 Solver = Callable[[MaTrial], "np.ndarray | None"]
 
 
-def _rotating(trial: MaTrial) -> np.ndarray | None:
+def _rotating_cal(trial: MaTrial) -> Calibration:
     from .. import calibrate_rotating
 
-    cal = calibrate_rotating(trial.homographies(), image_size=trial.scene.image_size)
-    return cal.K if cal else None
+    return calibrate_rotating(trial.homographies(), image_size=trial.scene.image_size)
 
 
-def _kruppa(motion: str, normalization: str = "isotropic") -> Solver:
-    def solve(trial: MaTrial) -> np.ndarray | None:
+def _kruppa_cal(motion: str, normalization: str = "isotropic"
+                ) -> Callable[[MaTrial], Calibration]:
+    def solve(trial: MaTrial) -> Calibration:
         from .. import calibrate_kruppa
 
-        cal = calibrate_kruppa(trial.fundamentals(normalization), motion=motion,
-                              image_size=trial.scene.image_size)
+        return calibrate_kruppa(trial.fundamentals(normalization), motion=motion,
+                                image_size=trial.scene.image_size)
+
+    return solve
+
+
+def _K(cal_solver: Callable[[MaTrial], Calibration]) -> Solver:
+    def solve(trial: MaTrial) -> np.ndarray | None:
+        cal = cal_solver(trial)
         return cal.K if cal else None
 
     return solve
+
+
+def _refined(cal_solver: Callable[[MaTrial], Calibration]) -> Solver:
+    """Beyond the paper: the linear estimate refined by maximum likelihood over the tracks
+    across all views (:func:`selfcal.refine_calibration`, model "full")."""
+
+    def solve(trial: MaTrial) -> np.ndarray | None:
+        from .. import refine_calibration
+
+        initial = cal_solver(trial)
+        if not initial:
+            return None
+        cal = refine_calibration(list(trial.observations), initial, model="full")
+        return cal.K if cal else None
+
+    return solve
+
+
+_rotating = _K(_rotating_cal)
+
+
+def _kruppa(motion: str, normalization: str = "isotropic") -> Solver:
+    return _K(_kruppa_cal(motion, normalization))
 
 
 def _kruppa_oracle(motion: str) -> Solver:
@@ -43,10 +75,7 @@ def _kruppa_oracle(motion: str) -> Solver:
     more than one solution is found". Shown only beside our ground-truth-free choice."""
 
     def solve(trial: MaTrial) -> np.ndarray | None:
-        from .. import calibrate_kruppa
-
-        cal = calibrate_kruppa(trial.fundamentals(), motion=motion,
-                              image_size=trial.scene.image_size)
+        cal = _kruppa_cal(motion)(trial)
         if not cal.candidates:
             return None
         errs = [intrinsics_error(trial.K, c.K) for c in cal.candidates]
@@ -78,7 +107,8 @@ def fig3(trials: int, seed: int) -> ExperimentResult:
     return _sweep(
         "ma-fig3", "Ma et al. Fig. 3: pure rotation, axes X-Y, 20 deg", NOISE_LEVELS,
         "noise sigma (px)",
-        lambda s, g: ma_protocol("X-Y", 20.0, 0.0, s, g), {"rotation (Hartley)": _rotating},
+        lambda s, g: ma_protocol("X-Y", 20.0, 0.0, s, g),
+        {"rotation (Hartley)": _rotating, REFINED: _refined(_rotating_cal)},
         trials, seed, "rotation: < 6 % at 5 px")
 
 
@@ -87,7 +117,8 @@ def fig4(trials: int, seed: int) -> ExperimentResult:
     return _sweep(
         "ma-fig4", "Ma et al. Fig. 4: pure-rotation method with translation, X-Y, 2 px",
         [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "T/R ratio",
-        lambda r, g: ma_protocol("X-Y", 20.0, r, 2.0, g), {"rotation (Hartley)": _rotating},
+        lambda r, g: ma_protocol("X-Y", 20.0, r, 2.0, g),
+        {"rotation (Hartley)": _rotating, REFINED: _refined(_rotating_cal)},
         trials, seed, "not robust to translation (error grows with T/R)",
         "translation directions are random per trial")
 
@@ -98,7 +129,8 @@ def fig5(trials: int, seed: int) -> ExperimentResult:
         "ma-fig5", "Ma et al. Fig. 5: rotation parallel to translation, XX-YY-ZZ, 20 deg",
         NOISE_LEVELS, "noise sigma (px)", lambda s, g: ma_protocol("XX-YY-ZZ", 20.0, 1.0, s, g),
         {"parallel, non-isotropic F": _kruppa("parallel", "non-isotropic"),
-         "parallel, isotropic F": _kruppa("parallel", "isotropic")},
+         "parallel, isotropic F": _kruppa("parallel", "isotropic"),
+         REFINED: _refined(_kruppa_cal("parallel", "non-isotropic"))},
         trials, seed, "parallel: 5 % at 2 px; normalization helps a little")
 
 
@@ -108,7 +140,8 @@ def fig6(trials: int, seed: int) -> ExperimentResult:
         "ma-fig6", "Ma et al. Fig. 6: parallel case against the rotation angle, 2 px",
         [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0], "rotation angle (deg)",
         lambda a, g: ma_protocol("XX-YY-ZZ", a, 1.0, 2.0, g),
-        {"parallel": _kruppa("parallel", "non-isotropic")}, trials, seed,
+        {"parallel": _kruppa("parallel", "non-isotropic"),
+         REFINED: _refined(_kruppa_cal("parallel", "non-isotropic"))}, trials, seed,
         "a minimum rotation angle is needed")
 
 
@@ -120,7 +153,8 @@ def _perpendicular(name: str, angle: float, trials: int, seed: int, claim: str
         lambda s, g: ma_protocol("XY-YZ-ZX", angle, 1.0, s, g),
         {"perpendicular (selected without ground truth)": _kruppa("perpendicular"),
          "perpendicular (oracle: best candidate, as the paper)": _kruppa_oracle(
-             "perpendicular")}, trials, seed, claim)
+             "perpendicular"),
+         REFINED: _refined(_kruppa_cal("perpendicular"))}, trials, seed, claim)
 
 
 @experiment("ma-fig7", "perpendicular XY-YZ-ZX, 20 deg, noise 0..5 px")
