@@ -332,8 +332,8 @@ def analyze_pair(i: int, j: int, x1: np.ndarray, x2: np.ndarray, *,
     threshold close to a degenerate configuration, as on an orbit). When it is DEGENERATE
     with a score of at least :data:`RESCUE_FRACTION` of its threshold (nearly degenerate
     only), the two-view maximum-likelihood estimate with its covariance std is used instead,
-    and the pair is still dropped when that does not determine f either. A pair whose relative std exceeds :data:`MAX_RELATIVE_STD` is
-    dropped as ill-conditioned.
+    and the pair is still dropped when that does not determine f either. A pair whose
+    relative std exceeds :data:`MAX_RELATIVE_STD` is dropped as ill-conditioned.
     """
     from ..fundamental import estimate_fundamental, estimate_homography
 
