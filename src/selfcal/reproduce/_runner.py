@@ -137,8 +137,8 @@ def write_plot(result: ExperimentResult, path: Path) -> bool:
         return False
     fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
     for s in result.series:
-        ax.plot(result.x, s.mean_error, marker="o", label=f"{s.label} (mean)")
-        ax.plot(result.x, s.median_error, linestyle="--", alpha=0.6,
+        (line,) = ax.plot(result.x, s.mean_error, marker="o", label=f"{s.label} (mean)")
+        ax.plot(result.x, s.median_error, linestyle="--", alpha=0.6, color=line.get_color(),
                 label=f"{s.label} (median)")
     ax.set_xlabel(result.x_label)
     ax.set_ylabel("error of K, %")
