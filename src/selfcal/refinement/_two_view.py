@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from ..geometry import hat
 from ._bundle import IntrinsicsModel, _exp_so3, _orthonormal_complement
 
 #: Iterations of the first-order correction; it converges quadratically: 3 reach the
@@ -92,18 +93,6 @@ def optimal_correction(F: np.ndarray, x1: np.ndarray, x2: np.ndarray,
     return np.column_stack([px, py]), np.column_stack([qx, qy]), e, gn
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """Batched ``hat`` without validation: (..., 3) -> (..., 3, 3)."""
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
-
-
 @dataclass
 class TwoViewProblem:
     """Reduced two-view problem over ``c = [theta | w (3) | a (2)]`` (module docstring)."""
@@ -141,7 +130,7 @@ class TwoViewProblem:
         u = self.t0 + self.Bt @ c[nt + 3:]
         nu = np.linalg.norm(u)
         t = u / nu
-        Tx = _skew(t)
+        Tx = hat(t)
         E = Tx @ R
         F = A2.T @ E @ A1
         if not derivatives:
@@ -154,9 +143,9 @@ class TwoViewProblem:
                    + np.einsum("kac,kp->pac", dk2, self.intr.A[1]))
         # rotation: dR/dw_k = hat(J_l e_k) R; translation through the sphere chart
         left, right = A2.T @ Tx, R @ A1
-        dF[nt:nt + 3] = left @ _skew(Jl[0].T) @ right
+        dF[nt:nt + 3] = left @ hat(Jl[0].T) @ right
         dt = (np.eye(3) - np.outer(t, t)) @ self.Bt / nu
-        dF[nt + 3:] = A2.T @ _skew(dt.T) @ right
+        dF[nt + 3:] = A2.T @ hat(dt.T) @ right
         return F, dF.reshape(self.n_params, 9).T
 
     def _evaluate(self, c: np.ndarray):
