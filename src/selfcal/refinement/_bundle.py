@@ -431,7 +431,10 @@ def covariance(problem: Problem, x: np.ndarray, residuals: np.ndarray | None = N
     floor = lmax * SINGULAR_RELATIVE_EIGENVALUE
     singular = bool(lam[0] <= floor)
     lam_c = np.maximum(lam, floor)
-    inv = (Q / lam_c) @ Q.T / np.outer(d, d)
+    with np.errstate(over="ignore", invalid="ignore"):
+        inv = (Q / lam_c) @ Q.T / np.outer(d, d)
+    if not np.all(np.isfinite(inv)):
+        return undetermined
     cond = float(lmax / lam[0]) if lam[0] > 0 else float("inf")
     cov = inv * (sigma**2 if np.isfinite(sigma) else np.inf)
     return Covariance(cov, sigma, dof, cond, singular)
