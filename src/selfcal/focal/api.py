@@ -153,7 +153,9 @@ def _scale(scale: object, p1: np.ndarray, p2: np.ndarray, n: int | None) -> Any:
         if p1.ndim == 1 and p2.ndim == 1:
             d = 0.5 * (math.hypot(p1[0], p1[1]) + math.hypot(p2[0], p2[1]))
             return d if d > 0 else 1.0
-        d = 0.5 * (np.hypot(p1[..., 0], p1[..., 1]) + np.hypot(p2[..., 0], p2[..., 1]))
+        # sqrt of squares: pixel values cannot overflow, and np.hypot is 3x slower here
+        d = 0.5 * (np.sqrt(p1[..., 0] ** 2 + p1[..., 1] ** 2)
+                   + np.sqrt(p2[..., 0] ** 2 + p2[..., 1] ** 2))
         return np.where(d > 0, d, 1.0)
     s = require_finite(as_float_array(scale, "scale"), "scale")
     if not (s.shape == () or (n is not None and s.shape == (n,))):
