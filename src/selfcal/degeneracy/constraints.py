@@ -10,7 +10,7 @@ import numpy as np
 from .._checks import as_matrix, as_positive, choice
 from ..errors import InputError
 from ..geometry import intrinsics_from_diac, is_positive_definite
-from ..kruppa._linalg import congruence_rows, vec_from_sym
+from ..geometry.conics import congruence_rows, vec_from_sym
 from ..kruppa.equations import _kruppa_parts
 
 __all__ = ["ConstraintCount", "count_kruppa_constraints", "lyapunov_kernel_dimension"]

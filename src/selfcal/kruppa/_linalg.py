@@ -13,47 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import image_transform, intrinsics_from_diac, is_positive_definite  # noqa: F401
+from ..geometry import epipoles, image_transform, intrinsics_from_diac, is_positive_definite  # noqa: F401
+from ..geometry.conics import (  # noqa: F401  (re-exported for this package)
+    SYM_INDEX,
+    bilinear_row,
+    congruence_rows,
+    sym_from_vec,
+    vec_from_sym,
+)
 
 __all__: list[str] = []
-
-#: Index pairs of the 6-vector of a symmetric matrix.
-SYM_INDEX = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-_ROWS = np.array([i for i, _ in SYM_INDEX])
-_COLS = np.array([j for _, j in SYM_INDEX])
-
-
-def vec_from_sym(S: np.ndarray) -> np.ndarray:
-    """``(S11, S12, S13, S22, S23, S33)`` of a symmetric matrix (its symmetric part)."""
-    S = 0.5 * (S + S.T)
-    return S[_ROWS, _COLS].copy()
-
-
-def sym_from_vec(v: np.ndarray) -> np.ndarray:
-    """The symmetric 3x3 matrix of a 6-vector (inverse of :func:`vec_from_sym`)."""
-    S = np.zeros((3, 3))
-    S[_ROWS, _COLS] = v
-    S[_COLS, _ROWS] = v
-    return S
-
-
-def bilinear_row(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Row ``r`` with ``r @ vec_from_sym(w) == x^T w y`` for every symmetric ``w``.
-
-    Works on stacks: ``x, y`` of shape (..., 3) give rows of shape (..., 6).
-    """
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    diag = _ROWS == _COLS
-    out = x[..., _ROWS] * y[..., _COLS]
-    out = out + np.where(diag, 0.0, x[..., _COLS] * y[..., _ROWS])
-    return out
-
-
-def congruence_rows(G: np.ndarray) -> np.ndarray:
-    """6x6 matrix ``L`` with ``vec(G w G^T) = L vec(w)`` for symmetric ``w``."""
-    return bilinear_row(G[_ROWS], G[_COLS])
-
 
 def perp_basis(e: np.ndarray) -> np.ndarray:
     """Two orthonormal rows spanning the plane orthogonal to the (non-zero) vector ``e``."""
@@ -62,13 +31,13 @@ def perp_basis(e: np.ndarray) -> np.ndarray:
 
 
 def unit_left_epipole(F: np.ndarray) -> np.ndarray:
-    """Unit ``e2`` with ``F^T e2 = 0`` (smallest left singular vector), Ma's ``T'/||T'||``."""
-    return np.linalg.svd(F)[0][:, -1]
+    """Unit ``e2`` with ``F^T e2 = 0``: Ma's ``T'/||T'||`` (:func:`selfcal.geometry.epipoles`)."""
+    return epipoles(F)[1]
 
 
 def unit_right_epipole(F: np.ndarray) -> np.ndarray:
-    """Unit ``e1`` with ``F e1 = 0``."""
-    return np.linalg.svd(F)[2][-1]
+    """Unit ``e1`` with ``F e1 = 0`` (:func:`selfcal.geometry.epipoles`)."""
+    return epipoles(F)[0]
 
 
 def null_vector(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -249,17 +249,12 @@ def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
     Kruppa equations (8) alone, stacked with the extra equation (14)/(15), and of (15)
     alone (non-zero: the extra equation does constrain omega, just nothing new)."""
     from ..geometry import hat, vee
+    from ..geometry.conics import sym_from_vec, vec_from_sym
 
-    iu = np.triu_indices(3)
     Es = [K.T @ F @ K for F in Fs]  # calibrated frame: the solution is omega^-1 = I (Lemma 3)
 
-    def sym(v: np.ndarray) -> np.ndarray:
-        W = np.zeros((3, 3))
-        W[iu] = v
-        return W + np.triu(W, 1).T
-
     def kruppa(v: np.ndarray) -> np.ndarray:
-        W, out = sym(v), []
+        W, out = sym_from_vec(v), []
         for E in Es:
             e = np.linalg.svd(E)[0][:, -1]
             a = (E @ W @ E.T).ravel()
@@ -268,7 +263,7 @@ def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
         return np.concatenate(out)
 
     def extra(v: np.ndarray) -> np.ndarray:
-        W, out = sym(v), []
+        W, out = sym_from_vec(v), []
         Wi = np.linalg.inv(W)
         for E in Es:
             e = np.linalg.svd(E)[0][:, -1]
@@ -279,7 +274,7 @@ def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
             out.append((lam2**2 * (e @ Wi @ e) - alpha @ Wi @ alpha) / (alpha @ Wi @ alpha))
         return np.array(out)
 
-    v0 = np.eye(3)[iu]
+    v0 = vec_from_sym(np.eye(3))
     Jk = _numeric_jacobian(kruppa, v0)
     Je = _numeric_jacobian(extra, v0)
 
