@@ -57,3 +57,16 @@ def test_console_entry_point_runs_as_module():
     r = subprocess.run([sys.executable, "-m", "selfcal.cli", "--version"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 0 and "selfcal" in r.stdout
+
+
+def test_unwritable_output_is_bad_input_not_a_traceback(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    code = main(["reproduce", "ma-table1", "--trials", "1", "--out", str(blocker / "sub")])
+    assert code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_negative_seed_is_bad_input(capsys):
+    assert main(["demo", "--seed", "-1"]) == 2
+    assert "non-negative" in capsys.readouterr().err

@@ -324,11 +324,19 @@ def test_classify_rotation_by_pi_about_the_translation_is_degenerate():
         F).scales[0])).max() < 1e-12
 
 
-def test_classify_rank_one_matrix_is_degenerate():
-    F = np.outer([1.0, 2.0, 3.0], [0.5, -1.0, 2.0])
-    res = selfcal.classify_motion(F)
-    assert res.motion == MotionClass.PURE_ROTATION_OR_DEGENERATE
-    assert "rank" in res.diagnostics.message
+@pytest.mark.parametrize(("F", "match"), [
+    (np.outer([1.0, 2.0, 3.0], [0.5, -1.0, 2.0]), "rank 1"),
+    (np.eye(3), "rank 3"),
+    (np.zeros((3, 3)), "zero matrix"),
+])
+def test_a_matrix_that_is_not_an_F_is_bad_input(F, match):
+    """One policy for every function that takes an F (selfcal._checks.as_fundamental)."""
+    for call in (selfcal.classify_motion, selfcal.kruppa_equations,
+                 selfcal.renormalize_fundamental):
+        with pytest.raises(InputError, match=match):
+            call(F)
+    with pytest.raises(InputError, match=match):
+        selfcal.calibrate_kruppa([F, F, F])
 
 
 # -- input validation ---------------------------------------------------------------------

@@ -81,3 +81,28 @@ def test_public_api_names_resolve_or_are_documented():
         assert hasattr(selfcal, name)
     with pytest.raises(AttributeError):
         selfcal.no_such_function  # noqa: B018
+
+
+def test_one_policy_for_matrices_that_are_not_an_F():
+    from selfcal._checks import as_fundamental
+
+    F = np.array([[0.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    assert as_fundamental(F) is not None and as_fundamental(1e200 * F) is not None
+    with pytest.raises(InputError, match="rank 1"):
+        as_fundamental(np.outer([1.0, 2, 3], [3.0, 1, 2]))
+    with pytest.raises(InputError, match="rank 3"):
+        as_fundamental(np.eye(3))
+    with pytest.raises(InputError, match="zero matrix"):
+        as_fundamental(np.zeros((3, 3)))
+    assert not as_fundamental(np.zeros((3, 3)), allow_zero=True).any()
+    with pytest.raises(InputError, match="rank 3"):
+        selfcal.shared_focal_from_fundamental(np.eye(3), (320, 240))
+    with pytest.raises(InputError, match="non-zero"):
+        selfcal.sampson_error(np.zeros((3, 3)), [[0.0, 0.0]], [[1.0, 1.0]])
+
+
+def test_negative_seed_is_bad_input():
+    with pytest.raises(InputError, match="non-negative"):
+        as_rng(-1)
+    with pytest.raises(InputError, match="rng"):
+        as_rng(True)

@@ -16,6 +16,63 @@ def _describe(a: object) -> str:
     return f"{type(a).__name__}"
 
 
+#: A 3x3 matrix with ``|det F| / ||F||_F^3`` above this is not a fundamental matrix: its
+#: third singular value is several % of the first. An 8-point estimate without rank
+#: enforcement sits near 1e-4, a unit F with 3 % noise on every entry below 0.04, the
+#: identity at 0.19. A gross check only: half of all Gaussian random matrices pass it.
+NOT_RANK_TWO = 0.05
+#: ``s2 <= RANK_TOL * s1``: a rank-1 matrix, which no pair of cameras produces.
+RANK_TOL = 1e-10
+
+
+def rank_two_violation(F: np.ndarray) -> np.ndarray:
+    """``|det F| / ||F||_F^3`` of a matrix or a stack (0 for rank 2; at most 3^-1.5)."""
+    top = np.abs(F).max(axis=(-2, -1), keepdims=True)
+    F = F / np.where(top > 0, top, 1.0)  # scale-free, so no overflow for huge entries
+    n = np.linalg.norm(F, axis=(-2, -1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(n > 0, np.abs(np.linalg.det(F)) / n**3, 0.0)
+
+
+def as_fundamental(F: object, name: str = "F", *, allow_zero: bool = False) -> np.ndarray:
+    """A finite 3x3 matrix of rank 2 (one policy for every function taking an F).
+
+    Raises InputError for a rank-1 matrix and for a matrix that is clearly of rank 3
+    (:data:`NOT_RANK_TWO`); the zero matrix too, unless ``allow_zero`` (the exact "F" of a
+    pure rotation, which calibrators report as a degenerate configuration).
+    """
+    A = as_matrix(F, name)
+    top = float(np.abs(A).max())
+    if top == 0:
+        if allow_zero:
+            return A
+        raise InputError(f"{name}: expected a fundamental matrix, got the zero matrix "
+                         "(a purely rotating camera has no F; use its homographies)")
+    s = np.linalg.svd(A / top, compute_uv=False)
+    if s[1] <= RANK_TOL * s[0]:
+        raise InputError(f"{name}: expected rank 2, got a rank-deficient F (rank 1)")
+    v = float(rank_two_violation(A))
+    if v > NOT_RANK_TWO:
+        raise InputError(f"{name}: expected a rank-2 fundamental matrix, got rank 3 "
+                         f"(|det F| / ||F||^3 = {v:.3g} > {NOT_RANK_TWO:g}; s3/s1 = "
+                         f"{s[2] / s[0]:.3g})")
+    return A
+
+
+def as_intrinsics(K: object, name: str = "K") -> np.ndarray:
+    """A finite upper-triangular 3x3 with a positive diagonal, scaled to ``K[2, 2] = 1``."""
+    A = as_matrix(K, name)
+    if abs(A[2, 2]) < 1e-300:
+        raise InputError(f"{name}: expected K[2, 2] != 0")
+    A = A / A[2, 2]
+    if np.any(np.abs(np.tril(A, -1)) > 1e-9 * np.abs(A).max()):
+        raise InputError(f"{name}: expected an upper-triangular intrinsic matrix")
+    if A[0, 0] <= 0 or A[1, 1] <= 0:
+        raise InputError(f"{name}: expected positive focal lengths, got fx = {A[0, 0]:g}, "
+                         f"fy = {A[1, 1]:g}")
+    return A
+
+
 def as_float_array(a: object, name: str) -> np.ndarray:
     """Convert to a float64 array or raise InputError naming ``name``."""
     try:
@@ -106,14 +163,15 @@ def as_positive(value: object, name: str) -> float:
     return v
 
 
-def as_probability(value: object, name: str) -> float:
-    """A float strictly between 0 and 1, else InputError.
-    """
+def as_probability(value: object, name: str, *, closed: bool = False) -> float:
+    """A float strictly between 0 and 1 (in [0, 1] with ``closed``), else InputError."""
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise InputError(f"{name}: expected a number in (0, 1), got {value!r}") from None
-    if not (0.0 < v < 1.0):
+    if closed and not (0.0 <= v <= 1.0):
+        raise InputError(f"{name}: expected a number between 0 and 1, got {value!r}")
+    if not closed and not (0.0 < v < 1.0):
         raise InputError(f"{name}: expected a number strictly between 0 and 1, got {value!r}")
     return v
 
@@ -139,6 +197,10 @@ def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
     """The one way to turn the ``rng`` argument into a Generator (never a global seed)."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if rng is None or isinstance(rng, (int, np.integer)):
-        return np.random.default_rng(rng)
+    if rng is None:
+        return np.random.default_rng()
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, (bool, np.bool_)):
+        if rng < 0:
+            raise InputError(f"rng: expected a non-negative seed, got {rng}")
+        return np.random.default_rng(int(rng))
     raise InputError(f"rng: expected a numpy Generator, an int seed or None, got {rng!r}")

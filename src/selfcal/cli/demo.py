@@ -24,11 +24,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # solvers load here, not at import, so that `selfcal --help` stays fast
+    from .._checks import as_rng
     from ..fundamental import estimate_fundamental, sampson_error
     from ..geometry import intrinsics
     from ..simulation import add_noise, add_outliers, general_motion
 
-    rng = np.random.default_rng(args.seed)
+    rng = as_rng(args.seed)
     size = (1024, 768)
     K = intrinsics(args.focal, (size[0] / 2, size[1] / 2))
     scene = general_motion(rng, n_points=args.points, K1=K, image_size=size)

@@ -44,6 +44,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         print(f"selfcal {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except OSError as exc:  # an unreadable input or an unwritable output path
+        print(f"selfcal {args.command}: error: {exc.strerror or exc}: "
+              f"{exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_matrix, as_positive, choice
+from .._checks import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
 from ..errors import InputError
 from ..geometry import intrinsics_from_diac, is_positive_definite
 from ..geometry.conics import congruence_rows, vec_from_sym
@@ -139,10 +139,10 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     2
     """
     arr = np.asarray(F, dtype=np.float64)
-    Fs = [as_matrix(arr, "F")] if arr.ndim == 2 else [
-        as_matrix(f, f"F[{i}]") for i, f in enumerate(arr)]
-    if arr.ndim not in (2, 3) or not Fs:
+    if arr.ndim not in (2, 3) or arr.size == 0:
         raise InputError(f"F: expected a (3, 3) or (N, 3, 3) array, got shape {arr.shape}")
+    Fs = [as_fundamental(arr, "F")] if arr.ndim == 2 else [
+        as_fundamental(f, f"F[{i}]") for i, f in enumerate(arr)]
     if (K is None) == (diac is None):
         raise InputError("K, diac: expected exactly one of the true K or omega^-1")
     if diac is not None:
@@ -150,9 +150,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
         if not is_positive_definite(d):
             raise InputError("diac: expected a positive definite omega^-1")
         K = intrinsics_from_diac(d)
-    K = as_matrix(K, "K")
-    if abs(np.linalg.det(K)) < 1e-300:
-        raise InputError("K: expected a non-singular matrix")
+    K = as_intrinsics(K, "K")
     tol = as_positive(tol, "tol")
     form = choice(form, "form", ("scale", "ratio"))
     v = vec_from_sym(np.eye(3))

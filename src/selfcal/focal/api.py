@@ -17,7 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_float_array, as_matrix, choice, require_finite
+from .._checks import (
+    NOT_RANK_TWO,
+    as_float_array,
+    as_matrix,
+    choice,
+    rank_two_violation,
+    require_finite,
+)
 from ..errors import InputError
 from ..results import Diagnostics, FocalResult, Status
 from . import _svd
@@ -166,10 +173,23 @@ def _scale(scale: object, p1: np.ndarray, p2: np.ndarray, n: int | None) -> Any:
     return s
 
 
+def _unit(F: np.ndarray) -> np.ndarray:
+    """F divided by its largest entry (zeros stay zero): the solvers square entries, and F
+    is only defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow."""
+    top = np.abs(F).max(axis=(-2, -1), keepdims=True)
+    return F / np.where(top > 0, top, 1.0)
+
+
 def _inputs(F: object, pp1: object, pp2: object, scale: object
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
     Fa = as_matrix(F, "F", batch=True)
     n = Fa.shape[0] if Fa.ndim == 3 else None
+    # a clearly rank-3 matrix is not an F: its "focal lengths" would be numbers about nothing
+    bad = np.flatnonzero(np.atleast_1d(rank_two_violation(Fa)) > NOT_RANK_TWO)
+    if len(bad):
+        where = f" at indices {bad[:10].tolist()}" if n is not None else ""
+        raise InputError(f"F: expected a rank-2 fundamental matrix, got rank 3{where} "
+                         f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
     p1 = _points(pp1, "pp1", n)
     p2 = _points(pp2, "pp2", n)
     return Fa, p1, p2, _scale(scale, p1, p2, n)
@@ -755,7 +775,7 @@ def focal_lengths_from_fundamental(F: Any, pp1: Any, pp2: Any, method: str = "ne
     Fa, p1, p2, s = _inputs(F, pp1, pp2, scale)
     choice(method, "method", TWO_FOCAL_METHODS)
     t = _threshold(threshold, DEGENERACY_THRESHOLD)
-    v = _run(_two_focal, Fa, p1, p2, s, scale is None, False, method=method, threshold=t)
+    v = _run(_two_focal, _unit(Fa), p1, p2, s, scale is None, False, method=method, threshold=t)
     return _result(v, Fa, method, t, False,
                    f"{method}: f1 = {{f1:.6g}} px, f2 = {{f2:.6g}} px (class (i) score "
                    f"{{class_i:.3g}}, class (ii) score {{class_ii:.3g}})")
@@ -850,7 +870,7 @@ def shared_focal_from_fundamental(F: Any, pp: Any, method: str = "newsam", *, pp
     Fa, p1, p2, s = _inputs(F, pp, pp if pp2 is None else pp2, scale)
     choice(method, "method", SHARED_METHODS)
     t = _threshold(threshold, SHARED_THRESHOLD)
-    v = _run(_shared, Fa, p1, p2, s, scale is None, True, method=method, threshold=t)
+    v = _run(_shared, _unit(Fa), p1, p2, s, scale is None, True, method=method, threshold=t)
     return _result(v, Fa, method, t, True,
                    f"{method}: f = {{f:.6g}} px (score {{shared_score:.3g}})")
 
@@ -872,7 +892,7 @@ def focal_lengths_newsam(F: Any, pp1: Any, pp2: Any, *, scale: Any = None,
                                               threshold=threshold)
     Fa, p1, p2, s = _inputs(F, pp1, pp2, scale)
     t = _threshold(threshold, DEGENERACY_THRESHOLD)
-    Fb = Fa[None] if Fa.ndim == 2 else Fa
+    Fb = _unit(Fa[None] if Fa.ndim == 2 else Fa)
     n = Fb.shape[0]
 
     def col(p: np.ndarray, j: int) -> Any:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import as_matrix, as_point_pair
+from ..errors import InputError
 from ..geometry.normalization import homogeneous
 
 __all__ = ["sampson_error", "symmetric_epipolar_error"]
@@ -41,6 +42,14 @@ def sampson_distances(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarr
     return _safe_ratio(r, np.sqrt(den))
 
 
+def _nonzero(F: object) -> np.ndarray:
+    A = as_matrix(F, "F")
+    if not A.any():
+        raise InputError("F: expected a non-zero matrix, got zeros (every match would look "
+                         "exact)")
+    return A
+
+
 def sampson_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """Sampson distance of each correspondence to F: first-order geometric error, in pixels.
 
@@ -67,7 +76,9 @@ def sampson_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     Raises
     ------
     InputError
-        Wrong shapes, mismatched lengths, no points, NaN or inf.
+        Wrong shapes, mismatched lengths, no points, NaN or inf, or the zero matrix (every
+        match would look exact). Any other 3x3 matrix is measured as given, so that
+        candidate or rank-3 estimates can be scored too.
 
     See Also
     --------
@@ -87,7 +98,7 @@ def sampson_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     >>> sampson_error(F, [[10.0, 5.0]], [[30.0, 7.0]])       # |y2 - y1| / sqrt(2)
     array([1.41421356])
     """
-    F = as_matrix(F, "F")
+    F = _nonzero(F)
     x1, x2 = as_point_pair(x1, x2, 1)
     return sampson_distances(F, x1, x2)
 
@@ -115,7 +126,9 @@ def symmetric_epipolar_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> n
     Raises
     ------
     InputError
-        Wrong shapes, mismatched lengths, no points, NaN or inf.
+        Wrong shapes, mismatched lengths, no points, NaN or inf, or the zero matrix (every
+        match would look exact). Any other 3x3 matrix is measured as given, so that
+        candidate or rank-3 estimates can be scored too.
 
     References
     ----------
@@ -130,7 +143,7 @@ def symmetric_epipolar_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> n
     >>> symmetric_epipolar_error(F, [[10.0, 5.0]], [[30.0, 8.0]])  # sqrt(3^2 + 3^2)
     array([4.24264069])
     """
-    F = as_matrix(F, "F")
+    F = _nonzero(F)
     x1, x2 = as_point_pair(x1, x2, 1)
     r, l1, l2 = epipolar_terms(F, x1, x2)
     d2 = _safe_ratio(r, np.hypot(l2[:, 0], l2[:, 1]))

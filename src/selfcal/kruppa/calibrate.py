@@ -7,7 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair, as_positive, as_rng, choice
+from .._checks import (
+    as_count,
+    as_intrinsics,
+    as_point_pair,
+    as_positive,
+    as_probability,
+    as_rng,
+    choice,
+)
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
 from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
@@ -210,15 +218,16 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     eigenvalue_selection = choice(eigenvalue_selection, "eigenvalue_selection", _SELECTIONS)
     pairs = _check_matches(matches, len(Fs_arr))
     if K0 is not None:
-        K0 = as_matrix(K0, "K0")
-    if int(n_starts) < 0 or int(max_nfev) < 1:
-        raise InputError(f"n_starts, max_nfev: expected n_starts >= 0 and max_nfev >= 1, got "
-                         f"{n_starts} and {max_nfev}")
+        K0 = as_intrinsics(K0, "K0")
+    if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) or n_starts < 0:
+        raise InputError(f"n_starts: expected a whole number >= 0, got {n_starts!r}")
+    max_nfev = as_count(max_nfev, "max_nfev")
+    chirality_min_fraction = as_probability(chirality_min_fraction, "chirality_min_fraction",
+                                            closed=True)
     rank_tol = as_positive(rank_tol, "rank_tol")
     parallel_tol = as_positive(parallel_tol, "parallel_tol")
     perpendicular_tol = as_positive(perpendicular_tol, "perpendicular_tol")
-    if int(max_combinations) < 1:
-        raise InputError(f"max_combinations: expected >= 1, got {max_combinations}")
+    max_combinations = as_count(max_combinations, "max_combinations")
     g = as_rng(rng)
     n = len(Fs_arr)
 

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair
+from .._checks import as_fundamental, as_intrinsics, as_point_pair
 from ..errors import InputError
 from ..geometry import relative_pose_from_essential
 from ..results import Calibration, Candidate, Diagnostics, Status
@@ -34,8 +34,8 @@ def _as_candidates(candidates: Sequence[object]) -> list[Candidate]:
         if isinstance(c, Candidate):
             out.append(c)
         else:
-            K = as_matrix(c, f"candidates[{i}]")
-            out.append(Candidate(K=K / K[2, 2], residual=float("nan")))
+            out.append(Candidate(K=as_intrinsics(c, f"candidates[{i}]"),
+                                 residual=float("nan")))
     if not out:
         raise InputError("candidates: expected at least one candidate K")
     return out
@@ -133,7 +133,7 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
         Fs = [np.asarray(fundamental_8pt(a, b), dtype=np.float64) for a, b in pairs]
     else:
         arr = np.asarray(fundamentals, dtype=np.float64)
-        Fs = [as_matrix(f, "fundamentals") for f in (arr[None] if arr.ndim == 2 else arr)]
+        Fs = [as_fundamental(f, "fundamentals") for f in (arr[None] if arr.ndim == 2 else arr)]
     if len(Fs) != len(pairs):
         raise InputError(f"fundamentals: expected one F per image pair ({len(pairs)}), got "
                          f"{len(Fs)}")

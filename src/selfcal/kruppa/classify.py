@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_matrix, as_positive
-from ..errors import InputError
+from .._checks import as_fundamental, as_positive
 from ..geometry import hat
 from ..results import Diagnostics, MotionClass, MotionResult, Status
 from ._linalg import (
@@ -162,9 +161,7 @@ def classify_motion(F: np.ndarray, *, image_size: Sequence[float] | None = None,
     >>> [str(classify_motion(F, image_size=(500, 500)).motion) for F in Fs]
     ['PERPENDICULAR', 'PERPENDICULAR', 'PERPENDICULAR']
     """
-    F = as_matrix(F, "F")
-    if np.linalg.norm(F) == 0:
-        raise InputError("F: expected a non-zero matrix")
+    F = as_fundamental(F)
     parallel_tol = as_positive(parallel_tol, "parallel_tol")
     perpendicular_tol = as_positive(perpendicular_tol, "perpendicular_tol")
     degenerate_tol = as_positive(degenerate_tol, "degenerate_tol")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import as_matrices, as_matrix, choice
+from .._checks import as_fundamental, as_matrices, choice
 from ..errors import InputError
 from ..geometry import hat
 from ._linalg import (
@@ -113,7 +113,7 @@ def kruppa_equations(F: np.ndarray, normalized: bool = True, scale: float | None
     >>> bool(np.abs(rows @ w[np.triu_indices(3)]).max() < 1e-9 * np.abs(rows).max() * w.max())
     True
     """
-    F = as_matrix(F, "F")
+    F = as_fundamental(F)
     if np.linalg.norm(F) == 0:
         raise InputError("F: expected a non-zero matrix")
     if scale is None:
@@ -246,7 +246,7 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
     >>> len(renormalize_fundamental(F, "perpendicular").scales)
     2
     """
-    F = as_matrix(F, "F")
+    F = as_fundamental(F)
     motion = choice(motion, "motion", _MOTIONS)
     if np.linalg.norm(F) == 0:
         raise InputError("F: expected a non-zero matrix")
@@ -288,7 +288,6 @@ def kruppa_residuals(F: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def _check_fundamentals(Fs: Sequence[np.ndarray] | np.ndarray, min_count: int) -> np.ndarray:
     arr = as_matrices(Fs, "Fs", min_count=min_count)
-    norms = np.linalg.norm(arr, axis=(1, 2))
-    if np.any(norms == 0):
-        raise InputError(f"Fs: matrix {int(np.argmin(norms))} is zero")
+    for i, F in enumerate(arr):
+        as_fundamental(F, f"Fs[{i}]")
     return arr

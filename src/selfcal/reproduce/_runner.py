@@ -107,6 +107,8 @@ def run_experiment(name: str, trials: int | None = None, seed: int = 0) -> Exper
     if name not in EXPERIMENTS:
         raise InputError(f"experiment: expected one of {', '.join(sorted(EXPERIMENTS))}, "
                          f"got {name!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed: expected a non-negative whole number, got {seed!r}")
     fn, _, default = EXPERIMENTS[name]
     n = default if trials is None else int(trials)
     if n < 1:
