@@ -41,7 +41,7 @@ MAX_MEDIAN_TRANSFER = 2.0  # px (4 sigma), true inliers under the estimated H
 # ... and at most this multiple of the same median under the true H (the median itself is
 # mostly noise: ~1.0-1.4 px even for the true H at 0.5 px noise)
 MAX_TRANSFER_RATIO_TO_TRUTH = 1.25
-METHODS_ROBUST = ["ransac", "magsac"]
+METHODS_ROBUST = ["lo-ransac", "magsac"]
 NORMALIZATIONS = ["isotropic", "non-isotropic", "none"]
 
 # --- synthetic scenes -----------------------------------------------------------------------
@@ -219,7 +219,7 @@ def test_robust_homography_with_half_outliers(rng, method):
     assert scores["method"] == method
     assert scores["num_inliers"] == result.num_inliers
     assert 0 < scores["rms_transfer_error"] < ROBUST_THRESHOLD
-    if method == "ransac":
+    if method == "lo-ransac":
         assert result.num_iterations >= 1 and scores["iterations"] == result.num_iterations
     json.dumps(result.as_dict())
 
@@ -227,7 +227,7 @@ def test_robust_homography_with_half_outliers(rng, method):
 def test_robust_homography_pure_rotation(rng):
     x1, x2 = rotation_scene(rng, 80)
     x2[:20] += rng.uniform(30, 80, (20, 2))
-    result = estimate_homography(x1, x2, method="ransac", rng=rng)
+    result = estimate_homography(x1, x2, method="lo-ransac", rng=rng)
     assert result
     assert not result.inliers[:20].any() and result.inliers[20:].all()
     assert_same_h(result.H, H_ROTATION, 1e-8)
@@ -255,7 +255,7 @@ def test_method_dlt_is_a_plain_fit_on_all_points(rng):
     np.testing.assert_allclose(result.H, homography_dlt(x1, x2), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("method", ["ransac", "dlt"])
+@pytest.mark.parametrize("method", ["lo-ransac", "dlt"])
 def test_collinear_points_are_degenerate(rng, method):
     s = rng.uniform(-1, 1, 30)
     x1 = np.column_stack([100 + 200 * s, 50 + 80 * s])  # one line in each image
@@ -269,7 +269,7 @@ def test_collinear_points_are_degenerate(rng, method):
 def test_without_opencv_auto_falls_back(rng, monkeypatch):
     monkeypatch.setitem(sys.modules, "cv2", None)
     x1, x2 = plane_scene(rng, 30, noise=NOISE_PX)
-    assert estimate_homography(x1, x2, rng=rng).diagnostics.scores["method"] == "ransac"
+    assert estimate_homography(x1, x2, rng=rng).diagnostics.scores["method"] == "lo-ransac"
     with pytest.raises(ImportError, match="OpenCV"):
         estimate_homography(x1, x2, method="magsac")
 
@@ -296,8 +296,8 @@ WITH_NAN[2, 0] = np.inf
     (lambda: homography_transfer_error(np.eye(3), GOOD, GOOD2[:2]), r"same number of points"),
     (lambda: estimate_homography(GOOD[:3], GOOD2[:3]), r"x1: expected at least 4 points"),
     (lambda: estimate_homography(WITH_NAN, GOOD2), r"x1: expected finite"),
-    (lambda: estimate_homography(GOOD, GOOD2, method="lo-ransac"),
-     r"method: expected one of 'auto', 'magsac', 'ransac', 'dlt', got 'lo-ransac'"),
+    (lambda: estimate_homography(GOOD, GOOD2, method="ransac"),
+     r"method: expected one of 'auto', 'magsac', 'lo-ransac', 'dlt', got 'ransac'"),
     (lambda: estimate_homography(GOOD, GOOD2, threshold=-2), r"threshold: .*got -2"),
     (lambda: estimate_homography(GOOD, GOOD2, threshold=None), r"threshold: .*got None"),
     (lambda: estimate_homography(GOOD, GOOD2, confidence=1.5), r"confidence: .*got 1.5"),

@@ -15,8 +15,8 @@ from selfcal.simulation import ma_protocol, motion_sequence
 from selfcal.simulation.scene import Scene
 
 K_TOL = 1e-8  # relative Frobenius error of K on exact data (the 1e-8)
-NOISE_MEAN_ERR_PARALLEL = 6.0  # % at 1 px, 20 trials (the benchmark target at 2 px is 6 %)
-NOISE_MEAN_ERR_PERPENDICULAR = 20.0  # % at 1 px, 30 degrees
+NOISE_MEAN_ERR_PARALLEL = 2.5  # % at 1 px, 20 trials (benchmark: 1.19 % over 100 trials)
+NOISE_MEAN_ERR_PERPENDICULAR = 5.0  # % at 1 px, 30 degrees (benchmark: 2.43 % over 100)
 IMAGE = (500, 500)
 K_GENERAL = intrinsics(620.0, (290.0, 210.0), aspect=1.08, skew=4.0)
 

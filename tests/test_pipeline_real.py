@@ -29,6 +29,7 @@ STD_COVERAGE = 3.0
 #: Focal length of the rendered rotating camera, px, and the tolerance on it.
 RENDER_FOCAL = 400.0
 RENDER_TOLERANCE = 0.02
+MAX_RELATIVE_STD = 0.25  # the pipeline drops pairs above this (pipeline.pairs)
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +41,8 @@ def _assert_refused_or_covered(result, f_true: float) -> None:
     if result:
         assert result.focal_std is not None and result.focal_std > 0
         assert abs(result.focal - f_true) <= STD_COVERAGE * result.focal_std, result.summary()
+        # a huge std would cover anything: an estimate must also be informative
+        assert result.focal_std <= MAX_RELATIVE_STD * result.focal, result.summary()
     else:
         assert result.reason and result.K is None and result.focal is None
         assert result.status in (Status.DEGENERATE, Status.PLANAR_SCENE, Status.TOO_FEW_INLIERS)

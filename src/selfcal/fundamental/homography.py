@@ -38,7 +38,7 @@ from .linear import NORMALIZATIONS, RANK_TOL, canonical_scale, null_space_svd
 
 __all__ = ["estimate_homography", "homography_dlt", "homography_transfer_error"]
 
-METHODS = ("auto", "magsac", "ransac", "dlt")
+METHODS = ("auto", "magsac", "lo-ransac", "dlt")
 SAMPLE_SIZE = 4
 #: Robust estimation needs one inlier more than a minimal sample, so that the inliers
 #: over-determine H (any 4 points in general position are fitted exactly).
@@ -249,12 +249,12 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     ----------
     x1, x2 : (N, 2) array_like, N >= 4
         Matching pixel coordinates in image 1 and image 2 ((N, 3) homogeneous is accepted).
-    method : {"auto", "magsac", "ransac", "dlt"}
+    method : {"auto", "magsac", "lo-ransac", "dlt"}
         ``"magsac"``: OpenCV's MAGSAC++ (``cv2.findHomography`` with ``cv2.USAC_MAGSAC``)
-        for the inlier set, followed by our DLT refit; ``"ransac"``: the pure-numpy
+        for the inlier set, followed by our DLT refit; ``"lo-ransac"``: the pure-numpy
         estimator (4-point samples, MSAC score, adaptive stopping, local optimization by
         iterated DLT with a shrinking threshold); ``"auto"``: ``"magsac"`` if OpenCV is
-        installed, else ``"ransac"``; ``"dlt"``: one fit on all points, all of them inliers.
+        installed, else ``"lo-ransac"``; ``"dlt"``: one fit on all points, all of them inliers.
     threshold : float
         Inlier threshold on the symmetric transfer error (:func:`homography_transfer_error`)
         in pixels; about 6 sigma keeps 99 % of inliers with Gaussian noise sigma. OpenCV is
@@ -313,7 +313,7 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     >>> x1 = rng.uniform(0, 640, (60, 2))
     >>> x2 = x1 @ [[0.9, 0.1], [-0.1, 0.9]] + [30, -5]
     >>> x2[:20] = rng.uniform(0, 640, (20, 2))                       # one third outliers
-    >>> result = estimate_homography(x1, x2, method="ransac", rng=0)
+    >>> result = estimate_homography(x1, x2, method="lo-ransac", rng=0)
     >>> bool(result), result.num_inliers
     (True, 40)
     """
@@ -324,7 +324,7 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     confidence = as_probability(confidence, "confidence")
     max_iterations = as_count(max_iterations, "max_iterations")
     gen = as_rng(rng)
-    used, cv2 = resolve_method(method, "ransac")
+    used, cv2 = resolve_method(method, "lo-ransac")
     n = len(x1)
 
     def refit(mask: np.ndarray) -> np.ndarray | None:
