@@ -10,6 +10,7 @@ import selfcal
 from selfcal import Calibration, InputError, Status
 from selfcal.geometry import (
     axis_angle_from_rotation,
+    image_center,
     intrinsics,
     intrinsics_error,
     rotation_from_axis_angle,
@@ -132,8 +133,13 @@ def test_exact_pure_rotation(rng):
         assert np.all(t == 0)
 
 
+#: the default principal point of estimate_focal_lengths for a 640x480 image (not PP, so
+#: that a wrong default, (w/2, h/2), would fail the exact tests)
+CENTRE = image_center((640, 480))
+
+
 def test_exact_estimate_focal_lengths(rng):
-    scene = wide_scene(rng, n_points=60)
+    scene = wide_scene(rng, n_points=60, K1=intrinsics(F_TRUE, CENTRE))
     x1, x2 = scene.observations(0.0)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message
@@ -147,8 +153,8 @@ def test_exact_estimate_focal_lengths(rng):
 
 
 def test_exact_two_focal_estimate(rng):
-    K2 = intrinsics(1.25 * F_TRUE, PP)
-    scene = wide_scene(rng, n_points=60, K2=K2)
+    K2 = intrinsics(1.25 * F_TRUE, CENTRE)
+    scene = wide_scene(rng, n_points=60, K1=intrinsics(F_TRUE, CENTRE), K2=K2)
     x1, x2 = scene.observations(0.0)
     res = estimate_focal_lengths(x1, x2, shared=False, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message

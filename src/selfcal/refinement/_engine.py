@@ -11,7 +11,7 @@ import numpy as np
 from scipy.special import chdtri
 
 from ._bundle import IntrinsicsModel, Problem, covariance, solve, solve_reduced
-from ._init import homogeneous_points, rays, triangulate_tracks
+from ._init import MIN_RESECTION_POINTS, homogeneous_points, rays, resect, triangulate_tracks
 from ._observations import Tracks
 from ._two_view import TwoViewProblem, covariance_two_view, solve_two_view
 
@@ -35,6 +35,11 @@ MAX_TRACK_RESELECTIONS = 6
 SETTLED_FRACTION = 0.01
 #: Noise estimates below this (px) are rounding error (noise-free data).
 SIGMA_FLOOR = 1e-9
+#: A view left with fewer inlier observations than this (of at least as many) after a fit
+#: is resected from the current points with all its observations before the inliers are
+#: re-selected: with (almost) none of them in the fit its pose would stay where it was,
+#: and its observations could never come back.
+MIN_VIEW_INLIERS = MIN_RESECTION_POINTS
 
 
 @dataclass
@@ -251,6 +256,43 @@ def _per_point_counts(tracks_point: np.ndarray, act: np.ndarray, N: int) -> np.n
     return np.bincount(tracks_point[act], minlength=N)
 
 
+def _resect_lost_views(tracks: Tracks, act: np.ndarray, Ks: list[np.ndarray], R: np.ndarray,
+                       t: np.ndarray, X: np.ndarray, resected: set[int]
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Resect (once each) the views 1.. with fewer than :data:`MIN_VIEW_INLIERS` inlier
+    observations, from the current points with all their observations, starting from the
+    view's own pose and from every other view's (:func:`~._init.resect`).
+
+    Without it a view whose initial pose is far off (a weak pair in the chained
+    initialization: few shared points, some of them wrong) loses all its observations at
+    the first re-selection, its pose is then constrained by nothing and the normal
+    equations are singular (status DEGENERATE), or it drags the solution away."""
+    V = tracks.n_views
+    n_act = np.bincount(tracks.view[act], minlength=V)
+    n_all = np.bincount(tracks.view, minlength=V)
+    lost = [v for v in range(1, V) if n_act[v] < MIN_VIEW_INLIERS <= n_all[v]
+            and v not in resected]
+    if not lost:
+        return R, t
+    R, t = R.copy(), t.copy()
+    for v in lost:
+        resected.add(v)
+        sel = tracks.view == v
+        # its points from the other views' inliers alone: the fit may have pulled them
+        # towards the wrong pose while the view's observations were still in it
+        keep = act & (tracks.view != v)
+        others = Tracks(tracks.view[keep], tracks.point[keep], tracks.xy[keep], V,
+                        tracks.n_points, np.arange(int(keep.sum())))
+        Xo, ok = triangulate_tracks(others, Ks, R, t, np.arange(V) != v)
+        Xs = np.where(ok[tracks.point[sel], None], Xo[tracks.point[sel]], X[tracks.point[sel]])
+        Xs = Xs * np.sign(np.where(Xs[:, 3:] == 0, 1.0, Xs[:, 3:]))
+        starts = [(R[v], t[v])] + [(R[u], t[u]) for u in range(V) if u != v]
+        Rv, tv, med = resect(Ks[v], Xs, tracks.xy[sel], starts)
+        if np.isfinite(med):  # (the scale view's |t| is re-fixed to 1 by the next problem)
+            R[v], t[v] = Rv, tv
+    return R, t
+
+
 def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.ndarray,
                   X0: np.ndarray, *, rotation_only: bool, scale_view: int, loss: str,
                   loss_scale: float | None, inlier_threshold: float | None, max_nfev: int,
@@ -276,6 +318,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
     thr_used = float("nan")
     passes = 0
     sub: Problem | None = None
+    resected: set[int] = set()
     for passes in range(1, MAX_TRACK_RESELECTIONS + 2):  # noqa: B007
         if act.sum() < min_observations:
             return f"{int(act.sum())} inlier observations remain, at least " \
@@ -300,6 +343,9 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
                                          rotation_only)
             X = X.copy()
             X[stale & okn] = Xn[stale & okn]
+        if not rotation_only:
+            R, t = _resect_lost_views(tracks, act, intr.matrices(theta), R, t, X,
+                                      resected)
         model = IntrinsicsModel(intr.name, intr.names, intr.A, intr.b, theta)
         full = Problem(tracks.view, tracks.point, tracks.xy, model, R, t, X, rotation_only,
                        scale_view)

@@ -28,6 +28,16 @@ ROTATION_RATIO = 3.0
 GOLD_STANDARD_EVALUATIONS = 20
 #: Noise estimates below this (px) are rounding error.
 NOISE_FLOOR = 1e-6
+#: Resection (:func:`resect`): its Huber scale is this many robust sigmas of the current
+#: reprojection errors, ...
+RESECTION_SIGMAS = 3.0
+#: ... tightened in this many stages of at most this many evaluations each.
+RESECTION_STAGES = 3
+RESECTION_EVALUATIONS = 50
+#: A resected pose must have at least this fraction of its points in front of it.
+RESECTION_FRONT = 0.9
+#: Fewest triangulated points a view must see to be resected.
+MIN_RESECTION_POINTS = 6
 
 
 def rays(K: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -322,6 +332,54 @@ def _chain_pairs(tracks: Tracks, Ks: list[np.ndarray]) -> list[dict[str, object]
         pair_info.append(info)
         posed[v] = True
     return pair_info
+
+
+def _pose_residuals(p: np.ndarray, K: np.ndarray, X: np.ndarray, xy: np.ndarray,
+                    R0: np.ndarray, t0: np.ndarray) -> np.ndarray:
+    from ._bundle import _exp_so3, _safe_depth
+
+    dR, _ = _exp_so3(p[None, :3])
+    R = dR[0] @ R0
+    Y = X[:, :3] @ R.T + X[:, 3:] * (t0 + p[3:])
+    z = _safe_depth(Y[:, 2])
+    pred = np.stack([K[0, 0] * Y[:, 0] / z + K[0, 2], K[1, 1] * Y[:, 1] / z + K[1, 2]], 1)
+    return (pred - xy).ravel()
+
+
+def resect(K: np.ndarray, X: np.ndarray, xy: np.ndarray, starts: list[tuple[np.ndarray,
+           np.ndarray]]) -> tuple[np.ndarray, np.ndarray, float]:
+    """Pose ``(R, t)`` of one camera from homogeneous points ``X`` (n, 4) (world frame,
+    ``X_4 >= 0``) and their pixels ``xy`` (n, 2), intrinsics ``K`` fixed: robust (Huber)
+    least squares on the reprojection error from each start pose, the scale of the loss
+    tightened to :data:`RESECTION_SIGMAS` robust sigmas in :data:`RESECTION_STAGES`
+    stages; of the results with at least :data:`RESECTION_FRONT` of the points in front of
+    the camera, the one with the smallest median error wins. Returns ``(R, t, median error
+    in px)``, the median infinite when no start gave a pose with the points in front."""
+    from scipy.optimize import least_squares
+
+    from ._bundle import _exp_so3
+
+    best = None
+    for R0, t0 in starts:
+        p = np.zeros(6)
+        e = np.linalg.norm(_pose_residuals(p, K, X, xy, R0, t0).reshape(-1, 2), axis=1)
+        for _ in range(RESECTION_STAGES):
+            scale = max(RESECTION_SIGMAS * 1.4826 * float(np.median(e)), 0.5)
+            sol = least_squares(_pose_residuals, p, args=(K, X, xy, R0, t0), loss="huber",
+                                f_scale=scale, x_scale="jac", max_nfev=RESECTION_EVALUATIONS,
+                                method="trf")
+            p = sol.x
+            e = np.linalg.norm(sol.fun.reshape(-1, 2), axis=1)
+        dR, _ = _exp_so3(p[None, :3])
+        R, t = dR[0] @ R0, t0 + p[3:]
+        front = float(np.mean(X[:, :3] @ R[2] + X[:, 3] * t[2] > 0))
+        # the projection does not see which side of the camera a point is on: a pose
+        # with the points behind it is not a solution (a near-planar scene has one)
+        med = float(np.median(e)) if front >= RESECTION_FRONT else np.inf
+        if best is None or med < best[2]:
+            best = (R, t, med)
+    assert best is not None
+    return best
 
 
 def _compose_general(tracks: Tracks, Ks: list[np.ndarray], pair_info: list[dict[str, object]]

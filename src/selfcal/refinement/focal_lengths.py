@@ -9,7 +9,7 @@ import numpy as np
 
 from .._checks import as_point_pair, as_positive, as_rng, as_vector, choice
 from ..errors import InputError
-from ..geometry import hat
+from ..geometry import hat, image_center
 from ..results import Diagnostics, FocalResult, Status
 from ._bundle import intrinsics_model
 from ._engine import Outcome, refine_two_view
@@ -109,8 +109,9 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
     x1, x2 : (N, 2) array_like, N >= 8
         Matching pixel coordinates in image 1 and image 2, possibly with outliers.
     pp1, pp2 : (2,) array_like, optional
-        Principal points (px). Default: the image centre ``(w/2, h/2)`` of ``image_size``;
-        required when ``image_size`` is not given. ``pp2`` defaults to ``pp1``.
+        Principal points (px). Default: the centre ``((w - 1)/2, (h - 1)/2)`` of
+        ``image_size`` (:func:`selfcal.geometry.image_center`); required when
+        ``image_size`` is not given. ``pp2`` defaults to ``pp1``.
     shared : bool
         One focal length for both views (same camera, ``f``) or one per view (``f1``, ``f2``).
     refine : bool
@@ -189,13 +190,13 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
     if pp1 is None and sizes is None:
         raise InputError("pp1: expected principal points or image_size (for the image "
                          "centre), got neither")
-    p1 = as_vector(pp1, "pp1", 2) if pp1 is not None else np.array(sizes[0]) / 2.0
+    p1 = as_vector(pp1, "pp1", 2) if pp1 is not None else np.array(image_center(sizes[0]))
     if pp2 is not None:
         p2 = as_vector(pp2, "pp2", 2)
     elif pp1 is not None:
         p2 = p1.copy()
     else:
-        p2 = np.array(sizes[1]) / 2.0
+        p2 = np.array(image_center(sizes[1]))
     shared = bool(shared)
     choice(closed_form, "closed_form", CLOSED_FORMS_SHARED if shared else CLOSED_FORMS_TWO)
     choice(loss, "loss", LOSSES)
