@@ -26,6 +26,10 @@ __all__ = [
     "normalize_sl3",
 ]
 
+#: The prior focal length in units of the longer image side, ``f = 1.2 max(w, h)`` (about a
+#: 45-degree field of view; COLMAP's default). Used only as a start or a declared fallback.
+PRIOR_FOCAL_FACTOR = 1.2
+
 _FLIP = np.eye(3)[::-1]  # exchange matrix J: J L J is upper triangular when L is lower
 
 

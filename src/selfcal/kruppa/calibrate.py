@@ -18,6 +18,7 @@ from .._checks import (
 )
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
+from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR
 from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ._linalg import (
     image_transform,
@@ -59,8 +60,6 @@ RANK_TOL = 1e-10
 #: chirality inside calibrate_kruppa (noise puts the odd point behind the true K; 0.9 was
 #: the best of 1.0, 0.95, 0.9, 0.8 on the Ma protocol, perpendicular 20 deg, 2 px).
 CHIRALITY_MIN_FRACTION = 0.9
-#: Prior focal length as a multiple of the longer image side (nonlinear starts).
-PRIOR_FOCAL_FACTOR = 1.2
 
 
 def _fail(status: Status, message: str, scores: dict[str, Any], method: str,

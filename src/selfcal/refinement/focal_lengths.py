@@ -9,7 +9,8 @@ import numpy as np
 
 from .._checks import as_point_pair, as_positive, as_rng, as_vector, choice
 from ..errors import InputError
-from ..geometry import hat, image_center
+from ..geometry import hat
+from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center
 from ..results import Diagnostics, FocalResult, Status
 from ._bundle import intrinsics_model
 from ._engine import Outcome, refine_two_view
@@ -18,9 +19,8 @@ from .calibration import LOSSES, MAX_ITERATIONS, MAX_RELATIVE_STD, assess
 
 __all__ = ["PRIOR_FOCAL_FACTOR", "estimate_focal_lengths"]
 
-#: The prior focal length, in units of the longer image side, used only when the closed form
-#: is degenerate: ``f = 1.2 max(w, h)`` (a 45-degree field of view; COLMAP's default).
-PRIOR_FOCAL_FACTOR = 1.2
+# The prior focal length (geometry.PRIOR_FOCAL_FACTOR) is used only when the closed form is
+# degenerate, and the result says so.
 #: Closed forms by model: shared focal length, or one per camera.
 CLOSED_FORMS_SHARED = ("newsam", "sturm")
 CLOSED_FORMS_TWO = ("newsam", "bougnoux")
