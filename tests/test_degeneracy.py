@@ -174,7 +174,11 @@ def test_lemma2_kernel_holds_the_diac(rng):
 
 
 def test_input_errors():
-    F = np.eye(3)
+    F = np.array([[0.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # a valid rank-2 F
+    with pytest.raises(InputError, match="rank 3"):
+        selfcal.count_kruppa_constraints(np.eye(3), np.eye(3))
+    with pytest.raises(InputError, match="positive focal"):
+        selfcal.count_kruppa_constraints(F, np.diag([-250.0, 250.0, 1.0]))
     with pytest.raises(InputError, match="exactly one"):
         selfcal.count_kruppa_constraints(F)
     with pytest.raises(InputError, match="exactly one"):
