@@ -386,7 +386,9 @@ def test_refine_false_returns_the_closed_form(rng):
     x1, x2 = scene.observations(0.5, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, refine=False, rng=rng)
     assert res and res.f_std is None
-    assert res.f == pytest.approx(res.diagnostics.scores["closed_form"]["f"] or res.f1)
+    closed = res.diagnostics.scores["closed_form"]["f"]
+    assert closed is not None and res.f == pytest.approx(closed)
+    assert res.f == pytest.approx(F_TRUE, rel=0.05)  # 0.5 px: close, and not refined
 
 
 def _std_sweep(make_scene, model, init):
