@@ -330,7 +330,7 @@ def test_classify_rotation_by_pi_about_the_translation_is_degenerate():
     (np.zeros((3, 3)), "zero matrix"),
 ])
 def test_a_matrix_that_is_not_an_F_is_bad_input(F, match):
-    """One policy for every function that takes an F (selfcal._checks.as_fundamental)."""
+    """One policy for every function that takes an F (selfcal.validation.as_fundamental)."""
     for call in (selfcal.classify_motion, selfcal.kruppa_equations,
                  selfcal.renormalize_fundamental):
         with pytest.raises(InputError, match=match):

@@ -24,7 +24,7 @@ from selfcal.pipeline import (
     skew_fraction,
     weighted_median,
 )
-from selfcal.pipeline.calibrate import resolve_inputs
+from selfcal.pipeline.inputs import resolve_inputs
 from selfcal.simulation import add_noise, planar_scene, pure_rotation, pure_translation
 
 cv2 = pytest.importorskip("cv2")

@@ -9,7 +9,7 @@ import pytest
 
 import selfcal
 from selfcal import Calibration, Diagnostics, FocalResult, FundamentalResult, InputError, Status
-from selfcal._checks import as_matrices, as_matrix, as_point_pair, as_points, as_rng, choice
+from selfcal.validation import as_matrices, as_matrix, as_point_pair, as_points, as_rng, choice
 
 
 def test_results_are_truthy_only_when_ok():
@@ -84,7 +84,7 @@ def test_public_api_names_resolve_or_are_documented():
 
 
 def test_one_policy_for_matrices_that_are_not_an_F():
-    from selfcal._checks import as_fundamental
+    from selfcal.validation import as_fundamental
 
     F = np.array([[0.0, 0, 0], [0, 0, -1], [0, 1, 0]])
     assert as_fundamental(F) is not None and as_fundamental(1e200 * F) is not None

@@ -2,7 +2,33 @@
 
 from __future__ import annotations
 
+from .degeneracy import count_kruppa_constraints
 from .errors import InputError, SelfCalError
+from .focal import (
+    focal_lengths_bougnoux,
+    focal_lengths_from_fundamental,
+    focal_lengths_newsam,
+    shared_focal_from_fundamental,
+    shared_focal_newsam,
+    shared_focal_sturm,
+)
+from .fundamental import (
+    estimate_fundamental,
+    estimate_homography,
+    fundamental_7pt,
+    fundamental_8pt,
+    homography_dlt,
+    sampson_error,
+)
+from .kruppa import (
+    calibrate_kruppa,
+    classify_motion,
+    kruppa_equations,
+    renormalize_fundamental,
+    select_by_chirality,
+)
+from .pipeline import ImageCalibration, calibrate_images
+from .refinement import estimate_focal_lengths, refine_calibration
 from .results import (
     Calibration,
     Candidate,
@@ -14,50 +40,9 @@ from .results import (
     MotionResult,
     Status,
 )
+from .rotation import calibrate_rotating
 
 __version__ = "0.1.0"
-
-# Solvers load on first use (as scikit-image does), so ``import selfcal`` stays light and
-# the optional OpenCV is imported only by the functions that use it.
-_LAZY = {
-    "ImageCalibration": "pipeline",
-    "calibrate_images": "pipeline",
-    "calibrate_kruppa": "kruppa",
-    "calibrate_rotating": "rotation",
-    "classify_motion": "kruppa",
-    "count_kruppa_constraints": "degeneracy",
-    "estimate_focal_lengths": "refinement",
-    "estimate_fundamental": "fundamental",
-    "estimate_homography": "fundamental",
-    "focal_lengths_bougnoux": "focal",
-    "focal_lengths_from_fundamental": "focal",
-    "focal_lengths_newsam": "focal",
-    "fundamental_7pt": "fundamental",
-    "fundamental_8pt": "fundamental",
-    "homography_dlt": "fundamental",
-    "kruppa_equations": "kruppa",
-    "refine_calibration": "refinement",
-    "renormalize_fundamental": "kruppa",
-    "sampson_error": "fundamental",
-    "select_by_chirality": "kruppa",
-    "shared_focal_from_fundamental": "focal",
-    "shared_focal_newsam": "focal",
-    "shared_focal_sturm": "focal",
-}
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "Calibration",
@@ -72,5 +57,27 @@ __all__ = [
     "SelfCalError",
     "Status",
     "__version__",
-    *sorted(_LAZY),
+    "ImageCalibration",
+    "calibrate_images",
+    "calibrate_kruppa",
+    "calibrate_rotating",
+    "classify_motion",
+    "count_kruppa_constraints",
+    "estimate_focal_lengths",
+    "estimate_fundamental",
+    "estimate_homography",
+    "focal_lengths_bougnoux",
+    "focal_lengths_from_fundamental",
+    "focal_lengths_newsam",
+    "fundamental_7pt",
+    "fundamental_8pt",
+    "homography_dlt",
+    "kruppa_equations",
+    "refine_calibration",
+    "renormalize_fundamental",
+    "sampson_error",
+    "select_by_chirality",
+    "shared_focal_from_fundamental",
+    "shared_focal_newsam",
+    "shared_focal_sturm",
 ]

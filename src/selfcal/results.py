@@ -67,14 +67,14 @@ class MotionClass(str, Enum):
         return self.value
 
 
-def _jsonable(value: Any) -> Any:
+def to_jsonable(value: Any) -> Any:
     """Convert numpy values, enums and nested containers to plain JSON types."""
     if isinstance(value, Enum):
         return value.value
     if isinstance(value, np.ndarray):
         if value.dtype == object:
-            return [_jsonable(v) for v in value.tolist()]
-        return _jsonable(value.tolist())
+            return [to_jsonable(v) for v in value.tolist()]
+        return to_jsonable(value.tolist())
     if isinstance(value, (np.floating, float)):
         v = float(value)
         return v if np.isfinite(v) else None
@@ -83,11 +83,11 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, (np.bool_,)):
         return bool(value)
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [to_jsonable(v) for v in value]
     if hasattr(value, "__dataclass_fields__"):
-        return {f.name: _jsonable(getattr(value, f.name)) for f in fields(value)}
+        return {f.name: to_jsonable(getattr(value, f.name)) for f in fields(value)}
     return value
 
 
@@ -124,10 +124,10 @@ class Diagnostics:
         return self.scores[key]
 
     def as_dict(self) -> dict[str, Any]:
-        return _jsonable(self)
+        return to_jsonable(self)
 
 
-class _Truthy:
+class ResultBase:
     """Mixin: truthy iff every status is OK."""
 
     status: Any
@@ -144,11 +144,11 @@ class _Truthy:
 
     def as_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of every field (NaN and inf become ``None``)."""
-        return {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
+        return {f.name: to_jsonable(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
-class FundamentalResult(_Truthy):
+class FundamentalResult(ResultBase):
     """A fundamental matrix with ``x2^T F x1 = 0`` (pixels), scaled to unit Frobenius norm.
 
     ``inliers`` is a boolean mask over the input correspondences; ``num_iterations`` counts
@@ -167,7 +167,7 @@ class FundamentalResult(_Truthy):
 
 
 @dataclass(frozen=True)
-class HomographyResult(_Truthy):
+class HomographyResult(ResultBase):
     """A homography with ``x2 ~ H x1`` (pixels), scaled so that ``H[2, 2] = 1`` when possible."""
 
     H: np.ndarray | None
@@ -182,7 +182,7 @@ class HomographyResult(_Truthy):
 
 
 @dataclass(frozen=True)
-class FocalResult(_Truthy):
+class FocalResult(ResultBase):
     """Focal lengths in pixels of the camera of ``x1`` (``f1``) and of ``x2`` (``f2``).
 
     For a shared-focal estimate ``f == f1 == f2``; for a two-focal estimate ``f`` is None.
@@ -219,7 +219,7 @@ class Candidate:
 
 
 @dataclass(frozen=True)
-class Calibration(_Truthy):
+class Calibration(ResultBase):
     """Intrinsics ``K`` (3x3, upper triangular, positive diagonal, ``K[2, 2] = 1``).
 
     ``candidates`` lists every candidate K the method produced, best first. The refinement
@@ -249,7 +249,7 @@ class Calibration(_Truthy):
 
 
 @dataclass(frozen=True)
-class MotionResult(_Truthy):
+class MotionResult(ResultBase):
     """Motion class of one F from F alone (Ma et al. Theorem 2) with the scores used."""
 
     motion: MotionClass

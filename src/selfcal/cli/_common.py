@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..results import _jsonable
+from ..results import to_jsonable
 
 #: Exit codes (documented in ``selfcal --help``).
 EXIT_OK = 0
@@ -26,7 +26,7 @@ def to_json(obj: Any) -> str:
     """JSON text of results, numpy values and nested containers (NaN/inf -> null)."""
     if hasattr(obj, "as_dict"):
         obj = obj.as_dict()
-    return json.dumps(_jsonable(obj), indent=2, allow_nan=False)
+    return json.dumps(to_jsonable(obj), indent=2, allow_nan=False)
 
 
 def emit_json(obj: Any, path: str | None = "-") -> None:

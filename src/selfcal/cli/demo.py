@@ -24,10 +24,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # solvers load here, not at import, so that `selfcal --help` stays fast
-    from .._checks import as_rng
     from ..fundamental import estimate_fundamental, sampson_error
     from ..geometry import intrinsics
     from ..simulation import add_noise, add_outliers, general_motion
+    from ..validation import as_rng
 
     rng = as_rng(args.seed)
     size = (1024, 768)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair
 from ..errors import InputError
+from ..validation import as_matrix, as_point_pair
 
 __all__ = [
     "decompose_projection",

@@ -357,7 +357,7 @@ class StereoPair:
         Returns ``(x_left, x_right)`` of shape (N, 2); at most ``max_points`` of them, drawn
         at random with ``rng`` when given.
         """
-        from .._checks import as_rng
+        from ..validation import as_rng
 
         d = self.disparity[::step, ::step]
         rows, cols = np.mgrid[0:self.disparity.shape[0]:step, 0:self.disparity.shape[1]:step]

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
 from ..errors import InputError
 from ..geometry import intrinsics_from_diac, is_positive_definite
 from ..geometry.conics import congruence_rows, vec_from_sym
 from ..kruppa.equations import _kruppa_parts
+from ..validation import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
 
 __all__ = ["ConstraintCount", "count_kruppa_constraints", "lyapunov_kernel_dimension"]
 

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import (
+from ..errors import InputError
+from ..results import Diagnostics, FocalResult, Status
+from ..validation import (
     NOT_RANK_TWO,
     as_float_array,
     as_matrix,
@@ -25,8 +27,6 @@ from .._checks import (
     rank_two_violation,
     require_finite,
 )
-from ..errors import InputError
-from ..results import Diagnostics, FocalResult, Status
 from . import _svd
 from ._backend import NUMPY, SCALAR
 from .bougnoux import bougnoux_closed_form

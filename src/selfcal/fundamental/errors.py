@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair
 from ..errors import InputError
 from ..geometry.normalization import homogeneous
+from ..validation import as_matrix, as_point_pair
 
 __all__ = ["sampson_error", "symmetric_epipolar_error"]
 

@@ -14,7 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import (
+from ..errors import InputError
+from ..geometry.normalization import homogeneous, normalization_transform
+from ..results import Diagnostics, HomographyResult, Status
+from ..validation import (
     as_count,
     as_matrix,
     as_point_pair,
@@ -23,9 +26,6 @@ from .._checks import (
     as_rng,
     choice,
 )
-from ..errors import InputError
-from ..geometry.normalization import homogeneous, normalization_transform
-from ..results import Diagnostics, HomographyResult, Status
 from ._ransac import (
     RansacOutcome,
     RobustFit,

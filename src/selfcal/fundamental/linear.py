@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_point_pair, as_vector, choice
 from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
+from ..validation import as_point_pair, as_vector, choice
 
 __all__ = ["fundamental_7pt", "fundamental_8pt"]
 

@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_count, as_point_pair, as_positive, as_probability, as_rng, choice
 from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
 from ..results import Diagnostics, FundamentalResult, Status
+from ..validation import as_count, as_point_pair, as_positive, as_probability, as_rng, choice
 from ._ransac import (
     RansacOutcome,
     RobustFit,

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_matrix, as_point_pair
 from ..errors import InputError
+from ..validation import as_matrix, as_point_pair
 from .normalization import homogeneous
 from .rotation import hat
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_matrix, as_positive, as_vector
 from ..errors import InputError
+from ..validation import as_matrix, as_positive, as_vector
 
 __all__ = [
     "diac_from_intrinsics",

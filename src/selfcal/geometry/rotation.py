@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_matrix, as_vector
 from ..errors import InputError
+from ..validation import as_matrix, as_vector
 
 __all__ = [
     "axis_angle_from_rotation",

@@ -7,7 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import (
+from ..errors import InputError
+from ..geometry import image_center, intrinsics
+from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR
+from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
+from ..validation import (
     as_count,
     as_intrinsics,
     as_point_pair,
@@ -16,10 +20,6 @@ from .._checks import (
     as_rng,
     choice,
 )
-from ..errors import InputError
-from ..geometry import image_center, intrinsics
-from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR
-from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ._linalg import (
     image_transform,
     intrinsics_from_preconditioned,

@@ -6,10 +6,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_fundamental, as_intrinsics, as_point_pair
 from ..errors import InputError
 from ..geometry import relative_pose_from_essential
 from ..results import Calibration, Candidate, Diagnostics, Status
+from ..validation import as_fundamental, as_intrinsics, as_point_pair
 
 __all__ = ["select_by_chirality"]
 

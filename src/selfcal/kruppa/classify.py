@@ -6,9 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_fundamental, as_positive
 from ..geometry import hat
 from ..results import Diagnostics, MotionClass, MotionResult, Status
+from ..validation import as_fundamental, as_positive
 from ._linalg import (
     image_transform,
     pixel_scale_from_fundamentals,

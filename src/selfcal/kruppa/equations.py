@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import as_fundamental, as_matrices, choice
 from ..errors import InputError
 from ..geometry import hat
+from ..validation import as_fundamental, as_matrices, choice
 from ._linalg import (
     bilinear_row,
     perp_basis,

@@ -12,10 +12,11 @@ OpenCV and Pillow (``pip install 'selfcal[images]'``) are imported only when use
 
 from __future__ import annotations
 
-from .calibrate import calibrate_images, resolve_inputs, select_pairs
+from .calibrate import calibrate_images, select_pairs
 from .exif import ExifInfo, read_exif
 from .features import Features, Matches, detect_features, load_image, match_features, match_images
 from .fusion import FusedEstimate, fuse_estimates, weighted_median
+from .inputs import View, resolve_inputs
 from .pairs import PairReport, analyze_pair, homography_check, rotation_consistency, skew_fraction
 from .result import ImageCalibration, field_of_view
 from .tracks import Tracks, build_tracks
@@ -30,6 +31,7 @@ __all__ = [
     "PairReport",
     "Tracks",
     "VideoFrames",
+    "View",
     "analyze_pair",
     "build_tracks",
     "calibrate_images",

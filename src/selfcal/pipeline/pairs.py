@@ -125,9 +125,9 @@ class PairReport:
         return self.rejected is None
 
     def as_dict(self) -> dict[str, Any]:
-        from ..results import _jsonable
+        from ..results import to_jsonable
 
-        d = {k: _jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
+        d = {k: to_jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
         d["used"] = self.used
         return d
 

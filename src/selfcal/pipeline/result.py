@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..results import Diagnostics, Status, _jsonable, _Truthy
+from ..results import Diagnostics, ResultBase, Status, to_jsonable
 from .pairs import PairReport
 
 __all__ = ["ImageCalibration", "field_of_view"]
@@ -24,7 +24,7 @@ def field_of_view(focal: float, image_size: tuple[int, int]) -> tuple[float, flo
 
 
 @dataclass(frozen=True)
-class ImageCalibration(_Truthy):
+class ImageCalibration(ResultBase):
     """Intrinsics of one camera from its photos or video, with the diagnosis behind them.
 
     Truthy exactly when ``status`` is OK. On failure ``K``, ``focal`` and ``focal_std`` are
@@ -109,7 +109,7 @@ class ImageCalibration(_Truthy):
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``status``, ``K`` (3x3 list or None), ``focal``, ``focal_std``,
         ``principal_point``, ``reason``, ``pairs`` (list of dicts) and the other fields."""
-        d = {k: _jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
+        d = {k: to_jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
         d["pairs"] = [p.as_dict() for p in self.pairs]
         return d
 

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_float_array, as_matrix, require_finite
 from ..errors import InputError
 from ..results import Calibration
+from ..validation import as_float_array, as_matrix, require_finite
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_positive, choice
 from ..errors import InputError
 from ..results import Calibration, Diagnostics, Status
+from ..validation import as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import initialize

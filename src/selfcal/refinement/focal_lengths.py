@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import as_point_pair, as_positive, as_rng, as_vector, choice
 from ..errors import InputError
 from ..geometry import hat
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center
 from ..results import Diagnostics, FocalResult, Status
+from ..validation import as_point_pair, as_positive, as_rng, as_vector, choice
 from ._bundle import intrinsics_model
 from ._engine import Outcome, refine_two_view
 from ._init import pose_from_essential, rays

@@ -6,7 +6,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_matrices, as_positive
 from ..errors import InputError
 from ..kruppa._linalg import (
     congruence_rows,
@@ -19,6 +18,7 @@ from ..kruppa._linalg import (
     sym_from_vec,
 )
 from ..results import Calibration, Candidate, Diagnostics, Status
+from ..validation import as_matrices, as_positive
 
 __all__ = ["calibrate_rotating", "rotating_camera_equations"]
 

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._checks import as_rng, as_vector
 from ..errors import InputError
 from ..geometry import intrinsics, rotation_about, rotation_from_axis_angle
+from ..validation import as_rng, as_vector
 from .scene import Scene
 
 __all__ = [

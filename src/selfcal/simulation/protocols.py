@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_rng
 from ..errors import InputError
+from ..validation import as_rng
 from .motions import motion_sequence
 from .scene import Scene
 

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_rng
 from ..errors import InputError
 from ..geometry import fundamental_from_pose, projection_matrix
+from ..validation import as_rng
 
 __all__ = ["Scene"]
 
