@@ -106,7 +106,7 @@ def accuracy(root: Path | None, quick: bool) -> list[dict[str, Any]]:
 
     def run(name, paths, truth, expected, **kw):
         t = time.perf_counter()
-        res = selfcal.calibrate_images(paths, progress=False, **kw)
+        res = selfcal.calibrate_images(paths, selfcal.CalibrationOptions(**kw), progress=False)
         rows.append(_row(name, truth, res, expected, time.perf_counter() - t))
         print(f"  {name}: {res.status} {res.reason[:150]}", flush=True)
 
@@ -150,18 +150,18 @@ def _uzh_matches(u: Any, pp: tuple[float, float]) -> Any:
     from selfcal.pipeline import analyze_pair
     from selfcal.results import Status
 
-    rep, _ = analyze_pair(0, 1, u.x1, u.x2, principal_point=pp, image_size=u.image_size,
-                          rng=np.random.default_rng(0))
+    rep = analyze_pair(0, 1, u.x1, u.x2, principal_point=pp, image_size=u.image_size,
+                       rng=np.random.default_rng(0)).report
 
     class _R:  # the few fields _row reads
         status = Status.OK if rep.used else Status.DEGENERATE
-        focal = rep.focal
-        focal_std = rep.focal_std
+        focal = rep.f
+        focal_std = rep.f_std
         pairs = (rep,)
         reason = rep.message
 
         def __bool__(self) -> bool:
-            return rep.used and rep.focal is not None
+            return rep.used and rep.f is not None
 
     return _R()
 

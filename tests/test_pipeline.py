@@ -11,21 +11,21 @@ import pytest
 from selfcal.datasets import example_images
 from selfcal.errors import InputError
 from selfcal.pipeline import (
-    build_tracks,
+    PairRejection,
+    analyze_pair,
     detect_features,
     fuse_estimates,
-    homography_check,
     is_video,
     match_features,
     read_exif,
-    rotation_consistency,
     sample_video_frames,
     select_pairs,
-    skew_fraction,
     weighted_median,
 )
 from selfcal.pipeline.inputs import resolve_inputs
 from selfcal.simulation import add_noise, planar_scene, pure_rotation, pure_translation
+from selfcal.tracks import Tracks, build_tracks
+from selfcal.twoview import Configuration
 
 cv2 = pytest.importorskip("cv2")
 
@@ -251,16 +251,35 @@ def test_build_tracks_links_and_drops_inconsistent_chains():
         (0, 1, np.array([4, 4]), np.array([3, 4])),
     ]
     tr = build_tracks(pts, pairs)
-    lengths = sorted(tr.lengths.tolist(), reverse=True)
-    assert lengths[:2] == [3, 3]  # (0,0,0) and (1,1,1)
+    assert isinstance(tr, Tracks) and tr.view.dtype == np.int64 and tr.point.dtype == np.int64
+    assert tr.lengths.tolist()[:2] == [3, 3]  # (0,0,0) and (1,1,1), longest first
     assert tr.num_inconsistent == 1
-    first = tr.features[0]
+    first = tr.feature[tr.point == 0]
     assert first.tolist() in ([0, 0, 0], [1, 1, 1])
-    np.testing.assert_array_equal(tr.points[0, 1], pts[1][first[1]])
-    v, p, xy = tr.observations()
-    assert len(v) == tr.visible.sum()
-    a, b = tr.pair(0, 2)
-    assert len(a) == len(b) >= 2
+    obs = (tr.point == 0) & (tr.view == 1)
+    np.testing.assert_array_equal(tr.xy[obs][0], pts[1][first[1]])
+    assert tr.num_observations == int(tr.lengths.sum())
+    ids, a, b = tr.pair(0, 2)
+    assert len(a) == len(b) == len(ids) >= 2
+    table = tr.as_table()
+    back = Tracks.from_table(table)
+    np.testing.assert_array_equal(back.xy, tr.xy)
+    np.testing.assert_array_equal(back.point, tr.point)
+
+
+def test_tracks_compact_sparse_ids_and_reject_duplicates():
+    table = np.array([[0, 5, 1.0, 2.0], [1, 5, 3.0, 4.0], [0, 99999, 5.0, 6.0],
+                      [1, 99999, 7.0, 8.0]])
+    tr = Tracks.from_table(table)
+    assert tr.num_points == 2 and tr.point_ids.tolist() == [5, 99999]
+    sub = tr.select_points(np.array([False, True]))
+    assert sub.num_points == 1 and sub.xy.tolist() == [[5.0, 6.0], [7.0, 8.0]]
+    with pytest.raises(InputError, match="at most once"):
+        Tracks.from_table(np.vstack([table, table[:1]]))
+    with pytest.raises(InputError, match="integer"):
+        Tracks.from_table(table + [[0.5, 0, 0, 0]])
+    with pytest.raises(InputError, match="visibility"):
+        Tracks.from_views([np.zeros((3, 2))] * 2, np.zeros((2, 3), dtype=bool))
 
 
 def test_build_tracks_rejects_bad_pairs():
@@ -294,85 +313,45 @@ def test_fusion_inflates_the_std_when_estimates_disagree():
 
 
 # ------------------------------------------------------------------------- pair-stage tests
-@pytest.mark.parametrize("angle", [5.0, 20.0])
-def test_rotation_consistency_recovers_the_focal_of_a_rotation(angle, rng):
-    from selfcal.fundamental import estimate_homography
-
-    scene = pure_rotation(("X", "Y"), angle, rng, n_points=150)
-    x = scene.observations(NOISE_PX, rng)
-    H = estimate_homography(x[0], x[1], rng=rng).H
-    rc = rotation_consistency(H, (320.0, 240.0), scene.image_size)
-    assert rc["rotation_residual"] < 0.005
-    assert rc["rotation_focal"] == pytest.approx(800.0, rel=0.05)
-    assert rc["rotation_angle_deg"] == pytest.approx(angle, abs=0.5)
-    verdict, _ = homography_check(H, 1.0, (320.0, 240.0), scene.image_size)
-    assert verdict == "rotation"
-
-
-def test_a_plane_seen_from_two_centres_is_planar(rng):
-    from selfcal.fundamental import estimate_homography
-
-    scene = planar_scene(rng, n_points=150)
-    x = scene.observations(NOISE_PX, rng)
-    H = estimate_homography(x[0], x[1], rng=rng).H
-    verdict, rc = homography_check(H, 0.99, (320.0, 240.0), scene.image_size)
-    assert verdict == "planar" and rc["rotation_residual"] > 0.05
-    assert homography_check(H, 0.5, (320.0, 240.0), scene.image_size)[0] == "general"
-
-
-def test_skew_fraction_detects_pure_translation(rng):
-    for direction in ("X", "Z", (1.0, 0.5, 0.2)):
-        scene = pure_translation(direction, rng)
-        F = scene.fundamental(0, 1)
-        assert skew_fraction(F, scene.image_size) < 1e-9
-    from selfcal.simulation import general_motion
-
-    g = general_motion(rng)
-    assert skew_fraction(g.fundamental(0, 1), g.image_size) > 0.05
-
-
 def test_analyze_pair_reports_pure_translation(rng):
-    from selfcal.pipeline import analyze_pair
-
     scene = pure_translation("X", rng, n_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
-    rep, work = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
-                             image_size=scene.image_size, rng=rng)
-    assert not rep.used and rep.verdict == "translation"
+    pair = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
+                        image_size=scene.image_size, rng=rng)
+    rep = pair.report
+    assert not rep.used and rep.configuration == Configuration.PURE_TRANSLATION
+    assert rep.rejection == PairRejection.PURE_TRANSLATION
     assert "pure translation" in rep.rejected
-    assert work.F is not None and rep.as_dict()["used"] is False
+    assert pair.geometry.F is not None and rep.as_dict()["used"] is False
 
 
 def test_analyze_pair_refuses_a_plane(rng):
-    from selfcal.pipeline import analyze_pair
-
     scene = planar_scene(rng, n_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
-    rep, _ = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
-                          image_size=scene.image_size, rng=rng)
-    assert not rep.used and rep.verdict == "planar"
+    rep = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
+                       image_size=scene.image_size, rng=rng).report
+    assert not rep.used and rep.configuration == Configuration.PLANAR
     assert rep.rejected.startswith("planar scene")
 
 
 def test_analyze_pair_sends_a_rotation_to_the_rotation_method(rng):
-    from selfcal.pipeline import analyze_pair
-
     scene = pure_rotation(("Y",), 15.0, rng, n_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
-    rep, work = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
-                             image_size=scene.image_size, rng=rng)
-    assert rep.used and rep.verdict == "rotation"
-    assert rep.scores["rotation_focal"] == pytest.approx(800.0, rel=0.05)
-    assert work.H is not None
+    pair = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
+                        image_size=scene.image_size, rng=rng)
+    rep = pair.report
+    assert rep.used and rep.configuration == Configuration.PURE_ROTATION
+    assert rep.f == pytest.approx(800.0, rel=0.05)
+    assert rep.scores["rotation_focal"] == rep.f
+    assert pair.geometry.H is not None
 
 
 def test_analyze_pair_with_too_few_matches(rng):
-    from selfcal.pipeline import analyze_pair
-
     x = rng.uniform(0, 500, (10, 2))
-    rep, _ = analyze_pair(0, 1, x, x + 1, principal_point=(250.0, 250.0),
-                          image_size=(500, 500), rng=rng)
-    assert not rep.used and "too few matches" in rep.rejected
+    rep = analyze_pair(0, 1, x, x + 1, principal_point=(250.0, 250.0),
+                       image_size=(500, 500), rng=rng).report
+    assert not rep.used and rep.rejection == PairRejection.TOO_FEW_MATCHES
+    assert "too few matches" in rep.rejected

@@ -57,7 +57,7 @@ def test_bundled_example_within_3_percent_of_ground_truth(example_result):
     assert r.K.shape == (3, 3) and r.K[2, 2] == 1.0 and r.K[0, 0] == r.K[1, 1] == r.focal
     assert r.principal_point == (255.5, 191.5) and not r.principal_point_estimated
     assert "principal point assumed at the image centre" in r.reason
-    assert len(r.pairs) == 3 and all(p.used and p.verdict == "general" for p in r.pairs)
+    assert len(r.pairs) == 3 and all(p.used and p.configuration == "GENERAL" for p in r.pairs)
     hfov, vfov, _ = r.field_of_view_deg
     assert hfov == pytest.approx(np.degrees(2 * np.arctan(256 / r.focal)))
     assert r.image_size == (512, 384) and len(r.images) == 3
@@ -71,7 +71,8 @@ def test_result_as_json(example_result):
     assert d["status"] == "OK" and len(d["K"]) == 3
     pair = d["pairs"][0]
     for key in ("i", "j", "num_matches", "num_inliers", "fundamental_status",
-                "homography_ratio", "verdict", "method", "focal", "rejected", "used", "scores"):
+                "homography_ratio", "configuration", "method", "f", "rejected", "rejection",
+                "used", "scores"):
         assert key in pair
     assert "calibrate_images" in dir(selfcal) and selfcal.calibrate_images is not None
 
@@ -123,13 +124,14 @@ def test_python_api_bad_input():
     with pytest.raises(selfcal.InputError):
         selfcal.calibrate_images([example_images()[0]])
     with pytest.raises(selfcal.InputError, match="principal_point"):
-        selfcal.calibrate_images(principal_point="left")
+        selfcal.CalibrationOptions(principal_point="left")
     with pytest.raises(selfcal.InputError, match="prior_focal"):
-        selfcal.calibrate_images(prior_focal=-3)
+        selfcal.CalibrationOptions(prior_focal=-3)
 
 
 def test_exif_prior_absent_is_said_and_not_used():
-    r = selfcal.calibrate_images(prior_focal="exif", refine=False, progress=False)
+    r = selfcal.calibrate_images(
+        options=selfcal.CalibrationOptions(prior_focal="exif", refine=False), progress=False)
     assert r and r.focal_prior is None
     assert any("no EXIF" in n for n in r.diagnostics.scores["notes"])
 
@@ -164,7 +166,7 @@ def test_a_rotating_camera_goes_to_the_rotation_method(rng):
     views = _rotating_views(rng, [((0, 1, 0), 0.0), ((0, 1, 0), 7.0), ((1, 0.3, 0), 6.0)])
     r = selfcal.calibrate_images(views, progress=False)
     assert r, r.reason
-    assert all(p.verdict == "rotation" for p in r.pairs)
+    assert all(p.configuration == "PURE_ROTATION" for p in r.pairs)
     assert r.reason.startswith("pure rotation")
     assert r.focal == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
 
@@ -178,7 +180,7 @@ def test_a_video_of_a_rotating_camera(tmp_path, rng):
     for f in frames:
         writer.write(cv2.cvtColor(f, cv2.COLOR_GRAY2BGR))
     writer.release()
-    r = selfcal.calibrate_images(path, max_frames=4, progress=False)
+    r = selfcal.calibrate_images(path, selfcal.CalibrationOptions(max_frames=4), progress=False)
     assert r, r.reason
     assert 2 <= len(r.images) <= 4 and all("#frame" in name for name in r.images)
     assert r.focal == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
@@ -217,7 +219,7 @@ def test_motorcycle_exits_3_with_a_reason(shared_data, tmp_path, capsys):
     assert "pure translation" in err
     data = json.loads(out.read_text())
     assert data["status"] == "DEGENERATE" and data["K"] is None
-    assert data["pairs"][0]["verdict"] == "translation"
+    assert data["pairs"][0]["configuration"] == "PURE_TRANSLATION"
 
 
 def test_chessboard_frames_refuse_or_cover_their_error(shared_data):
@@ -235,7 +237,8 @@ def test_temple_sparse_ring_refuses_or_covers_its_error(shared_data):
 def test_uzh_pair_within_3_percent_of_its_k(shared_data):
     u = load_uzh_pair(shared_data)
     pp = (u.K[0, 2], u.K[1, 2])
-    r = selfcal.calibrate_images(u.images, principal_point=pp, progress=False)
+    r = selfcal.calibrate_images(u.images, selfcal.CalibrationOptions(principal_point=pp),
+                                 progress=False)
     assert r, r.reason
     assert abs(r.focal - u.focal) / u.focal < FOCAL_TOLERANCE, r.summary(u.K)
     # with the principal point assumed at the centre the pair is nearly degenerate: the
@@ -254,13 +257,14 @@ def test_uzh_matches_agree_with_the_curated_ones(shared_data):
     F = getattr(F, "F", F)
     feats = [detect_features(p) for p in u.images]
     m = match_features(*feats)
-    rep, work = analyze_pair(0, 1, m.x1, m.x2, principal_point=(u.K[0, 2], u.K[1, 2]),
-                             image_size=u.image_size, rng=np.random.default_rng(0))
-    assert rep.num_inliers > 500
-    d = sampson_error(F, m.x1[work.f_inliers], m.x2[work.f_inliers])
+    pair = analyze_pair(0, 1, m.x1, m.x2, principal_point=(u.K[0, 2], u.K[1, 2]),
+                        image_size=u.image_size, rng=np.random.default_rng(0))
+    assert pair.report.num_inliers > 500
+    x1i, x2i = pair.geometry.inlier_matches()
+    d = sampson_error(F, x1i, x2i)
     assert np.median(d) < 1.0
     # the curated matches alone: their estimate covers the truth
-    rep84, _ = analyze_pair(0, 1, u.x1, u.x2, principal_point=(u.K[0, 2], u.K[1, 2]),
-                            image_size=u.image_size, rng=np.random.default_rng(0))
-    assert rep84.used and rep84.focal_std is not None
-    assert abs(rep84.focal - u.focal) <= STD_COVERAGE * rep84.focal_std
+    rep84 = analyze_pair(0, 1, u.x1, u.x2, principal_point=(u.K[0, 2], u.K[1, 2]),
+                         image_size=u.image_size, rng=np.random.default_rng(0)).report
+    assert rep84.used and rep84.f_std is not None
+    assert abs(rep84.f - u.focal) <= STD_COVERAGE * rep84.f_std

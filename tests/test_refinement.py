@@ -156,7 +156,7 @@ def test_exact_two_focal_estimate(rng):
     K2 = intrinsics(1.25 * F_TRUE, CENTRE)
     scene = wide_scene(rng, n_points=60, K1=intrinsics(F_TRUE, CENTRE), K2=K2)
     x1, x2 = scene.observations(0.0)
-    res = estimate_focal_lengths(x1, x2, shared=False, image_size=scene.image_size, rng=rng)
+    res = estimate_focal_lengths(x1, x2, shared_focal=False, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message
     assert res.f is None
     assert res.f1 == pytest.approx(F_TRUE, rel=EXACT_REL)
@@ -358,7 +358,7 @@ def test_prior_initialization_when_the_closed_form_fails(rng, monkeypatch):
     assert "prior" in res.diagnostics.message
     assert abs(res.f - F_TRUE) <= MAX_SIGMAS * res.f_std
     # without image_size there is no prior: DEGENERATE with the reason
-    res = estimate_focal_lengths(x1, x2, pp1=PP, rng=rng)
+    res = estimate_focal_lengths(x1, x2, principal_point1=PP, rng=rng)
     assert res.status == Status.DEGENERATE and not res
     assert res.f is None and res.f_std is None
     assert "no prior" in res.diagnostics.message
@@ -529,13 +529,13 @@ def test_estimate_focal_lengths_bad_input(views):
     with pytest.raises(InputError):
         estimate_focal_lengths(x1, x2[:-1], image_size=(640, 480))
     with pytest.raises(InputError):
-        estimate_focal_lengths(x1, x2, pp1=(1.0, 2.0, 3.0))
+        estimate_focal_lengths(x1, x2, principal_point1=(1.0, 2.0, 3.0))
     with pytest.raises(InputError):
         estimate_focal_lengths(x1, x2, image_size=(640, -480))
     with pytest.raises(InputError):
         estimate_focal_lengths(x1, x2, image_size=(640, 480), closed_form="bougnoux")
     with pytest.raises(InputError):
-        estimate_focal_lengths(x1, x2, image_size=(640, 480), shared=False,
+        estimate_focal_lengths(x1, x2, image_size=(640, 480), shared_focal=False,
                                closed_form="sturm")
     with pytest.raises(InputError):
         estimate_focal_lengths(x1, x2, image_size=(640, 480), rng="seed")
@@ -551,11 +551,13 @@ def test_public_names_resolve():
 
 
 def test_a_diverging_start_is_a_status_not_a_crash():
-    """Regression: a poor linear start at 4 px (fx = 42 against 250) once made the Schur
-    complement overflow and numpy's eigh raise; now it is a falsy result with a reason."""
+    """Regression: a poor linear start (fx = 42 against 250 at 4 px once, here fx = 65 at
+    8 px) made the Schur complement overflow and numpy's eigh raise; now it is a falsy
+    result with a reason. (The 4 px trial 2 of the first regression converges since the
+    initialization uses the shared 8-point solver; trial 29 at 8 px still diverges.)"""
     from selfcal.reproduce._runner import trial_rng
 
-    trial = ma_protocol("XY-YZ-ZX", 20.0, 1.0, 4.0, trial_rng(0, 2))
+    trial = ma_protocol("XY-YZ-ZX", 20.0, 1.0, 8.0, trial_rng(0, 29))
     start = selfcal.calibrate_kruppa(trial.fundamentals(), motion="perpendicular",
                                      image_size=(500, 500))
     assert start and start.K[0, 0] < 100  # the bad start this test is about

@@ -27,7 +27,7 @@ from .kruppa import (
     renormalize_fundamental,
     select_by_chirality,
 )
-from .pipeline import ImageCalibration, calibrate_images
+from .pipeline import CalibrationOptions, ImageCalibration, calibrate_images
 from .refinement import estimate_focal_lengths, refine_calibration
 from .results import (
     Calibration,
@@ -41,23 +41,38 @@ from .results import (
     Status,
 )
 from .rotation import calibrate_rotating
+from .tracks import Tracks, build_tracks
+from .twoview import (
+    Configuration,
+    TwoViewGeometry,
+    TwoViewOptions,
+    TwoViewScores,
+    estimate_two_view_geometry,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Calibration",
+    "CalibrationOptions",
     "Candidate",
+    "Configuration",
     "Diagnostics",
     "FocalResult",
     "FundamentalResult",
     "HomographyResult",
+    "ImageCalibration",
     "InputError",
     "MotionClass",
     "MotionResult",
     "SelfCalError",
     "Status",
+    "Tracks",
+    "TwoViewGeometry",
+    "TwoViewOptions",
+    "TwoViewScores",
     "__version__",
-    "ImageCalibration",
+    "build_tracks",
     "calibrate_images",
     "calibrate_kruppa",
     "calibrate_rotating",
@@ -66,6 +81,7 @@ __all__ = [
     "estimate_focal_lengths",
     "estimate_fundamental",
     "estimate_homography",
+    "estimate_two_view_geometry",
     "focal_lengths_bougnoux",
     "focal_lengths_from_fundamental",
     "focal_lengths_newsam",

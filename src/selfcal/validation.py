@@ -204,3 +204,10 @@ def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
             raise InputError(f"rng: expected a non-negative seed, got {rng}")
         return np.random.default_rng(int(rng))
     raise InputError(f"rng: expected a numpy Generator, an int seed or None, got {rng!r}")
+
+
+def as_flag(value: object, name: str) -> bool:
+    """A boolean option: True or False (numpy bools too), never a truthy number or string."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InputError(f"{name}: expected True or False, got {value!r}")

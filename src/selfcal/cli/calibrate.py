@@ -84,15 +84,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..pipeline import calibrate_images
+    from ..pipeline import CalibrationOptions, calibrate_images
 
     to_stdout = args.json == "-"
     progress = False if (args.quiet or to_stdout) else None
     example = not args.inputs
-    result = calibrate_images(args.inputs or None, shared_focal=args.shared_focal,
-                              principal_point=args.principal_point,
-                              prior_focal=args.prior_focal, max_frames=args.max_frames,
-                              progress=progress, rng=args.seed)
+    options = CalibrationOptions(shared_focal=args.shared_focal,
+                                 principal_point=args.principal_point,
+                                 prior_focal=args.prior_focal, max_frames=args.max_frames)
+    result = calibrate_images(args.inputs or None, options, progress=progress, rng=args.seed)
     truth = None
     if example:
         from ..datasets import example_ground_truth

@@ -16,7 +16,7 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
     """Write a figure of ``result`` to ``path`` (PNG; matplotlib, imported lazily).
 
     Left: each pair's focal length with its one-sigma bar (rejected pairs in grey at the
-    bottom, labelled with their verdict), the final estimate as a band of +- 1 std, and the
+    bottom, labelled with their configuration), the final estimate as a band of +- 1 std, and the
     ground truth when given. Right: matches and F-inliers per pair.
     """
     import matplotlib
@@ -35,14 +35,14 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
         ax.axvline(f, color="tab:blue", lw=1.5)
     if ground_truth is not None:
         ax.axvline(ground_truth, color="tab:green", ls="--", lw=1.5, label="ground truth")
-    xs = [p.focal for p in pairs if p.focal is not None]
+    xs = [p.f for p in pairs if p.f is not None]
     lo = min(xs) if xs else (result.focal or 1.0)
     for k, p in enumerate(pairs):
-        if p.focal is not None:
+        if p.f is not None:
             color = "tab:blue" if p.used else "0.6"
-            ax.errorbar(p.focal, k, xerr=p.focal_std or 0.0, fmt="o", color=color, capsize=3)
+            ax.errorbar(p.f, k, xerr=p.f_std or 0.0, fmt="o", color=color, capsize=3)
         if not p.used:
-            ax.annotate(p.verdict + ": " + (p.rejected or "")[:60], (lo, k), fontsize=7,
+            ax.annotate(str(p.rejection) + ": " + (p.rejected or "")[:60], (lo, k), fontsize=7,
                         color="0.35", va="center")
     ax.set_yticks(y, labels)
     ax.invert_yaxis()

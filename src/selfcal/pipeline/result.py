@@ -52,7 +52,7 @@ class ImageCalibration(ResultBase):
     method : str
         The overall method, e.g. ``"shared-focal closed form + fusion + bundle adjustment"``.
     pairs : tuple of PairReport
-        Every pair examined, with its verdict and, when dropped, the reason.
+        Every pair examined, with its configuration and, when dropped, the reason.
     images : tuple of str
         The images (or video frames) in index order.
     image_size : (width, height)
@@ -176,10 +176,10 @@ def format_summary(result: ImageCalibration, ground_truth: np.ndarray | None = N
         lines.append("pairs:")
         for p in result.pairs:
             head = f"  ({p.i}, {p.j}) {p.num_matches:5d} matches {p.num_inliers:5d} inliers " \
-                   f"{p.verdict:12s}"
-            if p.used and p.focal is not None:
-                unc = f" +- {p.focal_std:6.1f}" if p.focal_std is not None else " " * 10
-                lines.append(f"{head} f = {p.focal:8.1f}{unc} px  [{p.method}]")
+                   f"{p.configuration.value:17s}"
+            if p.used and p.f is not None:
+                unc = f" +- {p.f_std:6.1f}" if p.f_std is not None else " " * 10
+                lines.append(f"{head} f = {p.f:8.1f}{unc} px  [{p.method}]")
             elif p.used:
                 lines.append(f"{head} [{p.method}]")
             else:

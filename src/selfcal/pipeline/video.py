@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ._progress import progress_bar
 
 __all__ = ["VideoFrames", "is_video", "sample_video_frames"]
 
@@ -118,7 +119,6 @@ def sample_video_frames(path: str | Path, max_frames: int = 20, *,
         raise InputError(f"video: OpenCV could not open {str(p)!r}")
     total = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
     fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
-    from ._progress import progress_bar
 
     # candidates are kept at full resolution; cap their number so memory stays bounded
     cap_candidates = 4 * int(max_frames)

@@ -115,13 +115,13 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
     raise ValueError(model)  # validated by the caller
 
 
-def _safe_depth(z: np.ndarray) -> np.ndarray:
+def safe_depth(z: np.ndarray) -> np.ndarray:
     """Depths bounded away from 0 (a point in a camera's focal plane, e.g. a wild outlier's
     initial triangulation, gets a huge but finite residual that the robust loss discards)."""
     return np.where(np.abs(z) < MIN_DEPTH, np.where(z < 0, -MIN_DEPTH, MIN_DEPTH), z)
 
 
-def _orthonormal_complement(X: np.ndarray) -> np.ndarray:
+def orthonormal_complement(X: np.ndarray) -> np.ndarray:
     """(N, d, d-1) orthonormal bases of the complements of the unit rows of ``X`` (N, d)."""
     d = X.shape[1]
     # Householder reflection mapping e_k (k = the largest |component|) to X: its other
@@ -141,7 +141,7 @@ def _orthonormal_complement(X: np.ndarray) -> np.ndarray:
     return H.transpose(0, 2, 1)[cols].reshape(len(X), d - 1, d).transpose(0, 2, 1)
 
 
-def _exp_so3(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def exp_so3(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Batched ``exp(hat(w))`` and the left Jacobian ``J_l(w)``, both (V, 3, 3)."""
     theta = np.linalg.norm(w, axis=1)
     Wh = hat(w)
@@ -171,8 +171,8 @@ class Problem:
     rotation_only: bool = False
     scale_view: int = 1
     # derived
-    n_views: int = field(init=False)
-    n_points: int = field(init=False)
+    num_views: int = field(init=False)
+    num_points: int = field(init=False)
     pdim: int = field(init=False)
     Bp: np.ndarray = field(init=False)
     Bt: np.ndarray = field(init=False)
@@ -182,23 +182,23 @@ class Problem:
     n_params: int = field(init=False)
 
     def __post_init__(self) -> None:
-        self.n_views = len(self.R0)
-        self.n_points = len(self.X0)
+        self.num_views = len(self.R0)
+        self.num_points = len(self.X0)
         self.X0 = self.X0 / np.linalg.norm(self.X0, axis=1, keepdims=True)
         self.pdim = 2 if self.rotation_only else 3
-        self.Bp = _orthonormal_complement(self.X0)
-        self.pose_cols = -np.ones((self.n_views, 6), dtype=np.int64)
+        self.Bp = orthonormal_complement(self.X0)
+        self.pose_cols = -np.ones((self.num_views, 6), dtype=np.int64)
         col = self.intr.size
         self.pose_off = col
         if not self.rotation_only:
             ts = self.t0[self.scale_view]
             self.t0 = self.t0.copy()
             self.t0[self.scale_view] = ts / np.linalg.norm(ts)
-            self.Bt = _orthonormal_complement(self.t0[self.scale_view][None])[0]
+            self.Bt = orthonormal_complement(self.t0[self.scale_view][None])[0]
         else:
             self.t0 = np.zeros_like(self.t0)
             self.Bt = np.zeros((3, 2))
-        for v in range(1, self.n_views):
+        for v in range(1, self.num_views):
             if self.rotation_only:
                 k = 3
             else:
@@ -206,7 +206,7 @@ class Problem:
             self.pose_cols[v, :k] = np.arange(col, col + k)
             col += k
         self.point_off = col
-        self.n_params = col + self.pdim * self.n_points
+        self.n_params = col + self.pdim * self.num_points
         self._pattern()
 
     # ----------------------------------------------------------------------------------------
@@ -242,7 +242,7 @@ class Problem:
     def decode(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Intrinsics (V, 4), poses and points (with their chart derivatives) at ``x``."""
         nt = self.intr.size
-        V = self.n_views
+        V = self.num_views
         theta = x[:nt]
         w = np.zeros((V, 3))
         t = self.t0.copy()
@@ -260,12 +260,12 @@ class Problem:
             else:
                 t[v] = self.t0[v] + x[c[3:6]]
                 dt[v] = np.eye(3)
-        dR, Jl = _exp_so3(w)
+        dR, Jl = exp_so3(w)
         R = dR @ self.R0
-        d = x[self.point_off:].reshape(self.n_points, self.pdim)
+        d = x[self.point_off:].reshape(self.num_points, self.pdim)
         X = self.X0 + np.einsum("nij,nj->ni", self.Bp, d)
         if self.rotation_only:
-            X = np.concatenate([X, np.zeros((self.n_points, 1))], axis=1)
+            X = np.concatenate([X, np.zeros((self.num_points, 1))], axis=1)
         return {"theta": theta, "k": self.intr.values(theta), "R": R, "t": t, "Jl": Jl,
                 "dt": dt, "X": X}
 
@@ -280,7 +280,7 @@ class Problem:
         s = self.decode(x)
         _, _, Y = self._project(s)
         k = s["k"][self.view]
-        z = _safe_depth(Y[:, 2])
+        z = safe_depth(Y[:, 2])
         pred = np.stack([k[:, 0] * Y[:, 0] / z + k[:, 2], k[:, 1] * Y[:, 1] / z + k[:, 3]], 1)
         return (pred - self.xy).ravel()
 
@@ -291,7 +291,7 @@ class Problem:
         v, j = self.view, self.point
         X, RX, Y = self._project(s)
         k = s["k"][v]
-        iz = 1.0 / _safe_depth(Y[:, 2])
+        iz = 1.0 / safe_depth(Y[:, 2])
         n = Y[:, :2] * iz[:, None]
         M = len(v)
         # d pred / d (fx, fy, cx, cy)
@@ -398,7 +398,7 @@ def covariance(problem: Problem, x: np.ndarray, residuals: np.ndarray | None = N
     mi, ci = np.nonzero(pc >= 0)
     Jc[mi, :, pc[mi, ci]] = Jp[mi, :, ci]
     U = np.einsum("mri,mrj->ij", Jc, Jc)
-    N, pd = problem.n_points, problem.pdim
+    N, pd = problem.num_points, problem.pdim
     Vb = np.zeros((N, pd, pd))
     np.add.at(Vb, problem.point, np.einsum("mri,mrj->mij", Jx, Jx))
     Wb = np.zeros((N, nc, pd))
@@ -500,7 +500,7 @@ class ReducedTracks:
         if key == self._key:
             return
         p = self.p
-        N, pd = p.n_points, p.pdim
+        N, pd = p.num_points, p.pdim
         d = self.d.copy()
         for it in range(INNER_ITERATIONS + 1):
             x = np.concatenate([c, d])

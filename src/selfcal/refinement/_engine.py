@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 from scipy.special import chdtri
 
+from ..tracks import Tracks
 from ._bundle import IntrinsicsModel, Problem, covariance, solve, solve_reduced
 from ._init import MIN_RESECTION_POINTS, homogeneous_points, rays, resect, triangulate_tracks
-from ._observations import Tracks
 from ._two_view import TwoViewProblem, covariance_two_view, solve_two_view
 
 #: 1.4826 * median(|r|) estimates sigma of a zero-mean Gaussian (normal consistency).
@@ -189,8 +189,8 @@ def _leave_one_out(tracks: Tracks, obs: np.ndarray, Ks: list[np.ndarray], R: np.
     v = np.concatenate(rows_v)
     p = np.concatenate(rows_p)
     xy = np.concatenate(rows_xy)
-    sub = Tracks(v, p, xy, tracks.n_views, pid, np.arange(len(v)))
-    X, _ = triangulate_tracks(sub, Ks, R, t, np.ones(tracks.n_views, bool), rotation_only)
+    sub = Tracks(v, p, xy, tracks.num_views, pid)
+    X, _ = triangulate_tracks(sub, Ks, R, t, np.ones(tracks.num_views, bool), rotation_only)
     Xh = X if not rotation_only else np.column_stack([X, np.zeros(len(X))])
     Y = np.einsum("mij,mj->mi", R[v], Xh[p, :3]) + Xh[p, 3:] * t[v]
     K = np.stack(Ks)[v]
@@ -267,7 +267,7 @@ def _resect_lost_views(tracks: Tracks, act: np.ndarray, Ks: list[np.ndarray], R:
     initialization: few shared points, some of them wrong) loses all its observations at
     the first re-selection, its pose is then constrained by nothing and the normal
     equations are singular (status DEGENERATE), or it drags the solution away."""
-    V = tracks.n_views
+    V = tracks.num_views
     n_act = np.bincount(tracks.view[act], minlength=V)
     n_all = np.bincount(tracks.view, minlength=V)
     lost = [v for v in range(1, V) if n_act[v] < MIN_VIEW_INLIERS <= n_all[v]
@@ -282,7 +282,7 @@ def _resect_lost_views(tracks: Tracks, act: np.ndarray, Ks: list[np.ndarray], R:
         # towards the wrong pose while the view's observations were still in it
         keep = act & (tracks.view != v)
         others = Tracks(tracks.view[keep], tracks.point[keep], tracks.xy[keep], V,
-                        tracks.n_points, np.arange(int(keep.sum())))
+                        tracks.num_points)
         Xo, ok = triangulate_tracks(others, Ks, R, t, np.arange(V) != v)
         Xs = np.where(ok[tracks.point[sel], None], Xo[tracks.point[sel]], X[tracks.point[sel]])
         Xs = Xs * np.sign(np.where(Xs[:, 3:] == 0, 1.0, Xs[:, 3:]))
@@ -300,7 +300,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
     """Bundle adjustment over tracks with per-observation inlier re-selection: the full
     problem (sparse Jacobian) or, with ``reduced``, the points eliminated by variable
     projection (:class:`~._bundle.ReducedTracks`)."""
-    N = tracks.n_points
+    N = tracks.num_points
     M = len(tracks.view)
     act = np.ones(M, dtype=bool)
     counts = _per_point_counts(tracks.point, act, N)
@@ -339,7 +339,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
         stale = counts < 2
         if stale.any():
             Ks = intr.matrices(theta)
-            Xn, okn = triangulate_tracks(tracks, Ks, R, t, np.ones(tracks.n_views, bool),
+            Xn, okn = triangulate_tracks(tracks, Ks, R, t, np.ones(tracks.num_views, bool),
                                          rotation_only)
             X = X.copy()
             X[stale & okn] = Xn[stale & okn]

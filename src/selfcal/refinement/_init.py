@@ -13,11 +13,23 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..geometry import poses_from_essential
-from ._observations import Initial, Tracks
+from ..fundamental.homography import solve_dlt
+from ..fundamental.linear import solve_8pt
+from ..geometry import homogeneous, poses_from_essential
+from ..tracks import Tracks
+from ._bundle import exp_so3, intrinsics_model, safe_depth
+from ._observations import Initial
+from ._two_view import TwoViewProblem, solve_two_view
+
+#: Relative poses of view pairs, ``(i, j) -> (R, t)`` with ``X_j = R X_i + t``.
+PairPoses = Mapping[tuple[int, int], tuple[np.ndarray, np.ndarray]]
 
 #: Fewest shared points for an essential matrix between two views.
 MIN_PAIR_POINTS = 8
@@ -46,50 +58,20 @@ def rays(K: np.ndarray, x: np.ndarray) -> np.ndarray:
     return m / m[:, 2:]
 
 
-def _normalizer(m: np.ndarray) -> np.ndarray:
-    c = m[:, :2].mean(axis=0)
-    s = np.sqrt(2.0) / max(np.mean(np.linalg.norm(m[:, :2] - c, axis=1)), 1e-300)
-    return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
-
-
-def fundamental_linear(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:
-    """Rank-2 ``h2^T F h1 = 0`` by the normalized 8-point algorithm, (N, 3) inputs with last
-    coordinate 1 (pixels or rays)."""
-    T1, T2 = _normalizer(h1), _normalizer(h2)
-    a = h1 @ T1.T
-    b = h2 @ T2.T
-    A = (b[:, :, None] * a[:, None, :]).reshape(len(a), 9)
-    F = np.linalg.svd(A)[2][-1].reshape(3, 3)
-    U, s, Vt = np.linalg.svd(T2.T @ F @ T1)
-    return U @ np.diag([s[0], s[1], 0.0]) @ Vt
-
-
 def essential_linear(m1: np.ndarray, m2: np.ndarray) -> np.ndarray:
-    """Essential matrix ``m2^T E m1 = 0`` by the normalized 8-point algorithm on rays,
-    projected to the essential manifold (singular values 1, 1, 0)."""
-    U, _, Vt = np.linalg.svd(fundamental_linear(m1, m2))
+    """Essential matrix ``m2^T E m1 = 0`` from rays (N, 3, last coordinate 1): the normalized
+    8-point algorithm (:func:`selfcal.fundamental.linear.solve_8pt`) on their first two
+    coordinates, projected to the essential manifold (singular values 1, 1, 0)."""
+    U, _, Vt = np.linalg.svd(solve_8pt(m1[:, :2], m2[:, :2], "isotropic")[0])
     return U @ np.diag([1.0, 1.0, 0.0]) @ Vt
 
 
-def homography_linear(h1: np.ndarray, h2: np.ndarray) -> np.ndarray:
-    """``h2 ~ H h1`` by the normalized DLT, (N, 3) inputs with last coordinate 1."""
-    T1, T2 = _normalizer(h1), _normalizer(h2)
-    a = h1 @ T1.T
-    b = h2 @ T2.T
-    z = np.zeros_like(a)
-    A = np.concatenate([np.concatenate([z, -a, b[:, 1:2] * a], axis=1),
-                        np.concatenate([a, z, -b[:, 0:1] * a], axis=1)])
-    H = np.linalg.svd(A)[2][-1].reshape(3, 3)
-    return np.linalg.solve(T2, H @ T1)
-
-
 def rotation_between(m1: np.ndarray, m2: np.ndarray) -> np.ndarray:
-    """Rotation with ``m2 ~ R m1`` for rays (least squares on unit rays, Kabsch)."""
+    """Rotation with ``m2 ~ R m1`` for rays: least squares on unit rays (Kabsch, by scipy's
+    ``Rotation.align_vectors``)."""
     a = m1 / np.linalg.norm(m1, axis=1, keepdims=True)
     b = m2 / np.linalg.norm(m2, axis=1, keepdims=True)
-    U, _, Vt = np.linalg.svd(b.T @ a)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
-    return U @ D @ Vt
+    return Rotation.align_vectors(b, a)[0].as_matrix()
 
 
 def two_view_depths(m1: np.ndarray, m2: np.ndarray, R: np.ndarray, t: np.ndarray
@@ -141,7 +123,7 @@ def homography_sampson(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndar
     """First-order geometric error (px) of each correspondence to ``x2 ~ H x1``: the
     Sampson distance of the two DLT equations (Hartley-Zisserman section 4.2.6)."""
     h1, h2, h3 = H
-    X = _homogeneous(x1)
+    X = homogeneous(x1)
     a, b, c = X @ h1, X @ h2, X @ h3
     u, v = x2[:, 0], x2[:, 1]
     e = np.stack([u * c - a, v * c - b], axis=1)  # (N, 2)
@@ -158,10 +140,6 @@ def homography_sampson(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndar
          + JJ[:, 0, 0] * e[:, 1] ** 2)
     d2 = np.divide(q, det, out=np.full_like(q, 1e12), where=np.abs(det) > 1e-300)
     return np.sqrt(np.maximum(d2, 0.0))
-
-
-def _homogeneous(x: np.ndarray) -> np.ndarray:
-    return np.column_stack([x, np.ones(len(x))])
 
 
 def pair_motion(K1: np.ndarray, K2: np.ndarray, x1: np.ndarray, x2: np.ndarray
@@ -181,10 +159,6 @@ def pair_motion(K1: np.ndarray, K2: np.ndarray, x1: np.ndarray, x2: np.ndarray
     the ratio ``s_H / s_F`` stays within 0.97..2.6 for pure rotations and has its 1 %
     quantile at 2.6..3.0 with translation (T/R = 1); all pairs must pass.
     """
-    from ._bundle import intrinsics_model
-    from ._two_view import TwoViewProblem, solve_two_view
-
-    h1, h2 = _homogeneous(x1), _homogeneous(x2)
     N = len(x1)
     m1 = rays(K1, x1)
     m2 = rays(K2, x2)
@@ -192,7 +166,7 @@ def pair_motion(K1: np.ndarray, K2: np.ndarray, x1: np.ndarray, x2: np.ndarray
     gold = TwoViewProblem(x1, x2, intrinsics_model("f1f2", [K1, K2]), R, t)
     e = solve_two_view(gold, gold.x0(), max_nfev=GOLD_STANDARD_EVALUATIONS, tol=1e-6).residuals
     s_F = float(np.sqrt(e @ e / max(N - 7, 1)))
-    dH = homography_sampson(homography_linear(h1, h2), x1, x2)
+    dH = homography_sampson(solve_dlt(x1, x2, "isotropic")[0], x1, x2)
     s_H = float(np.sqrt(dH @ dH / max(2 * N - 8, 1)))
     return {"R": R, "t": t, "R_rotation": rotation_between(m1, m2), "s_F": s_F, "s_H": s_H,
             "homography_like": bool(s_H <= ROTATION_RATIO * s_F + NOISE_FLOOR)}
@@ -206,7 +180,7 @@ def triangulate_tracks(tracks: Tracks, Ks: list[np.ndarray], R: np.ndarray, t: n
     Returns ``(X, ok)``: (N, 4) unit homogeneous points (or (N, 3) unit directions for a pure
     rotation) and the mask of points that could be triangulated.
     """
-    N = tracks.n_points
+    N = tracks.num_points
     use = posed[tracks.view]
     v, j, xy = tracks.view[use], tracks.point[use], tracks.xy[use]
     counts = np.bincount(j, minlength=N)
@@ -245,10 +219,16 @@ def _depth_in(R: np.ndarray, t: np.ndarray, X: np.ndarray) -> np.ndarray:
         return (Xe[:, :3] @ R[2] + Xe[:, 3] * t[2]) / Xe[:, 3]
 
 
-def initialize(tracks: Tracks, init: Initial, motion: str
+def initialize(tracks: Tracks, init: Initial, motion: str,
+               pair_poses: PairPoses | None = None
                ) -> tuple[list[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
                           dict[str, object]]:
     """Candidate initializations ``(kind, R, t, X)`` in order of preference, and notes.
+
+    ``pair_poses`` maps view pairs ``(i, j)`` to relative poses ``(R, t)`` with
+    ``X_j = R X_i + t`` already estimated (e.g. by
+    :meth:`selfcal.twoview.TwoViewGeometry.with_pose`); the chained initialization uses
+    them instead of estimating an essential matrix of its own.
 
     ``kind`` is ``"rotation"`` (``t = 0``, ``X`` unit directions) or ``"general"`` (``X``
     unit homogeneous points); poses are in the gauge of view 0 (not yet scaled). With
@@ -262,7 +242,7 @@ def initialize(tracks: Tracks, init: Initial, motion: str
         When a view shares fewer than :data:`MIN_PAIR_POINTS` points with every other view
         and no initial poses are given.
     """
-    V = tracks.n_views
+    V = tracks.num_views
     Ks = init.Ks
     notes: dict[str, object] = {}
     all_views = np.ones(V, dtype=bool)
@@ -287,9 +267,10 @@ def initialize(tracks: Tracks, init: Initial, motion: str
             notes["initialization"] = "given poses, triangulated points"
         return [("general", R, t, X)], notes
 
-    pair_info = _chain_pairs(tracks, Ks)
+    pair_info = _chain_pairs(tracks, Ks, motion, pair_poses or {})
     notes["pair_motion"] = [{"pair": i["pair"], "homography_like": i["homography_like"],
-                             "s_F": i["s_F"], "s_H": i["s_H"]} for i in pair_info]
+                             "s_F": i["s_F"], "s_H": i["s_H"], "source": i["source"]}
+                            for i in pair_info]
     notes["noise_estimate_F"] = max(float(i["s_F"]) for i in pair_info)
     homography_like = all(bool(i["homography_like"]) for i in pair_info)
     out = []
@@ -307,10 +288,47 @@ def initialize(tracks: Tracks, init: Initial, motion: str
     return out, notes
 
 
-def _chain_pairs(tracks: Tracks, Ks: list[np.ndarray]) -> list[dict[str, object]]:
+def _known_pose(pair_poses: PairPoses, p: int, v: int
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The given relative pose ``X_v = R X_p + t`` of views ``p``, ``v``, or None."""
+    if (p, v) in pair_poses:
+        R, t = pair_poses[(p, v)]
+        return np.asarray(R, dtype=np.float64), np.asarray(t, dtype=np.float64)
+    if (v, p) in pair_poses:
+        R, t = pair_poses[(v, p)]
+        R = np.asarray(R, dtype=np.float64)
+        return R.T, -R.T @ np.asarray(t, dtype=np.float64)
+    return None
+
+
+def _pair_info(Kp: np.ndarray, Kv: np.ndarray, xp: np.ndarray, xv: np.ndarray, motion: str,
+               known: tuple[np.ndarray, np.ndarray] | None) -> dict[str, object]:
+    """The relative motion of one chained pair. The homography-versus-F noise comparison
+    (:func:`pair_motion`) is only needed to choose the model (``motion="auto"``); with the
+    motion given, the pose is the known one or that of the pair's essential matrix."""
+    if motion == "auto" and known is None:
+        info = pair_motion(Kp, Kv, xp, xv)
+        info["source"] = "essential matrix of the tracks"
+        return info
+    mp, mv = rays(Kp, xp), rays(Kv, xv)
+    if known is not None:
+        R, t = known
+        source = "given"
+    else:
+        R, t, _ = pose_from_essential(essential_linear(mp, mv), mp, mv)
+        source = "essential matrix of the tracks"
+    n = np.linalg.norm(t)
+    # a known pose of a rotating pair is its rotation; otherwise the rays' best rotation
+    R_rot = R if known is not None or motion == "general" else rotation_between(mp, mv)
+    return {"R": R, "t": t / n if n > 0 else t, "R_rotation": R_rot, "s_F": 0.0,
+            "s_H": np.nan, "homography_like": motion == "rotation", "source": source}
+
+
+def _chain_pairs(tracks: Tracks, Ks: list[np.ndarray], motion: str, pair_poses: PairPoses
+                 ) -> list[dict[str, object]]:
     """Add views one at a time to the posed view they share most points with."""
-    V = tracks.n_views
-    vis = np.zeros((V, tracks.n_points), dtype=bool)
+    V = tracks.num_views
+    vis = np.zeros((V, tracks.num_points), dtype=bool)
     vis[tracks.view, tracks.point] = True
     shared = vis.astype(np.int64) @ vis.T.astype(np.int64)
     posed = np.zeros(V, dtype=bool)
@@ -327,7 +345,7 @@ def _chain_pairs(tracks: Tracks, Ks: list[np.ndarray]) -> list[dict[str, object]
                 f"far (at least {MIN_PAIR_POINTS} are needed to initialize its pose); pass "
                 "initial poses")
         _, xp, xv = tracks.pair(p, v)
-        info = pair_motion(Ks[p], Ks[v], xp, xv)
+        info = _pair_info(Ks[p], Ks[v], xp, xv, motion, _known_pose(pair_poses, int(p), int(v)))
         info.update(pair=(int(p), int(v)))
         pair_info.append(info)
         posed[v] = True
@@ -336,12 +354,10 @@ def _chain_pairs(tracks: Tracks, Ks: list[np.ndarray]) -> list[dict[str, object]
 
 def _pose_residuals(p: np.ndarray, K: np.ndarray, X: np.ndarray, xy: np.ndarray,
                     R0: np.ndarray, t0: np.ndarray) -> np.ndarray:
-    from ._bundle import _exp_so3, _safe_depth
-
-    dR, _ = _exp_so3(p[None, :3])
+    dR, _ = exp_so3(p[None, :3])
     R = dR[0] @ R0
     Y = X[:, :3] @ R.T + X[:, 3:] * (t0 + p[3:])
-    z = _safe_depth(Y[:, 2])
+    z = safe_depth(Y[:, 2])
     pred = np.stack([K[0, 0] * Y[:, 0] / z + K[0, 2], K[1, 1] * Y[:, 1] / z + K[1, 2]], 1)
     return (pred - xy).ravel()
 
@@ -355,10 +371,6 @@ def resect(K: np.ndarray, X: np.ndarray, xy: np.ndarray, starts: list[tuple[np.n
     stages; of the results with at least :data:`RESECTION_FRONT` of the points in front of
     the camera, the one with the smallest median error wins. Returns ``(R, t, median error
     in px)``, the median infinite when no start gave a pose with the points in front."""
-    from scipy.optimize import least_squares
-
-    from ._bundle import _exp_so3
-
     best = None
     for R0, t0 in starts:
         p = np.zeros(6)
@@ -370,7 +382,7 @@ def resect(K: np.ndarray, X: np.ndarray, xy: np.ndarray, starts: list[tuple[np.n
                                 method="trf")
             p = sol.x
             e = np.linalg.norm(sol.fun.reshape(-1, 2), axis=1)
-        dR, _ = _exp_so3(p[None, :3])
+        dR, _ = exp_so3(p[None, :3])
         R, t = dR[0] @ R0, t0 + p[3:]
         front = float(np.mean(X[:, :3] @ R[2] + X[:, 3] * t[2] > 0))
         # the projection does not see which side of the camera a point is on: a pose
@@ -386,7 +398,7 @@ def _compose_general(tracks: Tracks, Ks: list[np.ndarray], pair_info: list[dict[
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Compose the chained relative poses, fixing each new baseline's length by the depths
     of the points already triangulated (median ratio); the first baseline has length 1."""
-    V = tracks.n_views
+    V = tracks.num_views
     R = np.tile(np.eye(3), (V, 1, 1))
     t = np.zeros((V, 3))
     done = np.zeros(V, dtype=bool)

@@ -1,6 +1,7 @@
 """Observations (tracks across views) and initial values: parsing and validation.
 
-Two input formats for the observations, both without NaN:
+Observations are :class:`selfcal.tracks.Tracks`, or one of two input formats, both without
+NaN:
 
 * a *tracks table*: an (M, 4) array of rows ``(view, point, x, y)``, one row per observation
   of point ``point`` (an integer id, 0-based) in view ``view`` at pixel ``(x, y)``;
@@ -20,91 +21,25 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Calibration
+from ..tracks import Tracks
 from ..validation import as_float_array, as_matrix, require_finite
 
 
-@dataclass(frozen=True)
-class Tracks:
-    """Validated observations: ``view``, ``point`` (M,) ints, ``xy`` (M, 2) pixels."""
-
-    view: np.ndarray
-    point: np.ndarray
-    xy: np.ndarray
-    n_views: int
-    n_points: int
-    order: np.ndarray  # (M,) row of the input of each observation here
-
-    def pair(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Point ids seen in both views and their pixels ``(ids, x_a, x_b)``."""
-        ia = np.full(self.n_points, -1)
-        ib = np.full(self.n_points, -1)
-        ma = self.view == a
-        mb = self.view == b
-        ia[self.point[ma]] = np.nonzero(ma)[0]
-        ib[self.point[mb]] = np.nonzero(mb)[0]
-        ids = np.nonzero((ia >= 0) & (ib >= 0))[0]
-        return ids, self.xy[ia[ids]], self.xy[ib[ids]]
-
-    def counts(self) -> np.ndarray:
-        return np.bincount(self.point, minlength=self.n_points)
-
-
-def _integer_column(col: np.ndarray, name: str) -> np.ndarray:
-    if not np.all(col == np.round(col)) or np.any(col < 0):
-        raise InputError(f"observations: expected non-negative integer {name} ids in the "
-                         f"{name} column, got values such as {col[col != np.round(col)][:3]}")
-    return col.astype(np.int64)
-
-
 def parse_observations(observations: Any, visibility: Any = None) -> Tracks:
-    """Validate either format (module docstring) and return :class:`Tracks`."""
+    """Validate either format (module docstring), or take a :class:`~selfcal.tracks.Tracks`
+    as it is, and return :class:`~selfcal.tracks.Tracks`."""
+    if isinstance(observations, Tracks):
+        if visibility is not None:
+            raise InputError("visibility: expected None with Tracks (they carry their own)")
+        return observations
     if isinstance(observations, np.ndarray) and observations.ndim == 2 and (
             observations.shape[1] == 4) and visibility is None:
-        table = require_finite(as_float_array(observations, "observations"), "observations")
-        if len(table) == 0:
-            raise InputError("observations: expected at least one row, got an empty table")
-        view = _integer_column(table[:, 0], "view")
-        point = _integer_column(table[:, 1], "point")
-        xy = table[:, 2:4].copy()
-    elif isinstance(observations, (Sequence, np.ndarray)) and not isinstance(
+        return Tracks.from_table(observations)
+    if isinstance(observations, (Sequence, np.ndarray)) and not isinstance(
             observations, (str, bytes)):
-        arrays = [as_float_array(a, f"observations[{i}]") for i, a in enumerate(observations)]
-        if len(arrays) < 2:
-            raise InputError(
-                f"observations: expected an (M, 4) tracks table or at least two (N, 2) "
-                f"per-view arrays, got {len(arrays)} array(s)")
-        n = arrays[0].shape[0] if arrays[0].ndim == 2 else -1
-        for i, a in enumerate(arrays):
-            if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] != n:
-                raise InputError(
-                    f"observations[{i}]: expected an array of shape ({n}, 2) like view 0, "
-                    f"got shape {a.shape}")
-            require_finite(a, f"observations[{i}]")
-        V = len(arrays)
-        if visibility is None:
-            vis = np.ones((V, n), dtype=bool)
-        else:
-            vis = np.asarray(visibility)
-            if vis.shape != (V, n) or vis.dtype != bool:
-                raise InputError(f"visibility: expected a ({V}, {n}) bool array, got "
-                                 f"shape {vis.shape} and dtype {vis.dtype}")
-        view, point = np.nonzero(vis)
-        xy = np.stack(arrays)[view, point]
-    else:
-        raise InputError("observations: expected an (M, 4) array of (view, point, x, y) rows "
-                         f"or a sequence of (N, 2) arrays, got {type(observations).__name__}")
-    V = int(view.max()) + 1
-    N = int(point.max()) + 1
-    key = view * N + point
-    if len(np.unique(key)) != len(key):
-        raise InputError("observations: expected each (view, point) pair at most once, got "
-                         "duplicates")
-    seen = np.bincount(view, minlength=V)
-    if V < 2 or np.any(seen == 0):
-        raise InputError(f"observations: expected observations in at least two views numbered "
-                         f"0..V-1 without gaps, got views {np.unique(view).tolist()[:10]}")
-    order = np.lexsort((view, point))
-    return Tracks(view[order], point[order], xy[order], V, N, order)
+        return Tracks.from_views(list(observations), visibility)
+    raise InputError("observations: expected Tracks, an (M, 4) array of (view, point, x, y) "
+                     f"rows or a sequence of (N, 2) arrays, got {type(observations).__name__}")
 
 
 @dataclass(frozen=True)
@@ -127,7 +62,7 @@ def _check_K(K: Any, name: str) -> np.ndarray:
     return K
 
 
-def parse_initial(initial: Any, n_views: int, n_points: int) -> Initial:
+def parse_initial(initial: Any, num_views: int, num_points: int) -> Initial:
     """``initial`` = Calibration, a (3, 3) K, a (V, 3, 3) stack of Ks, or a dict with ``K`` or
     ``Ks`` and optionally ``poses`` ((R, t) per view, ``X_v = R X_0 + t``) and ``points``
     ((N, 3) in the frame of those poses)."""
@@ -159,18 +94,18 @@ def parse_initial(initial: Any, n_views: int, n_points: int) -> Initial:
                              f"or a dict with K/Ks, poses, points; got shape {arr.shape}")
     if src.get("Ks") is not None:
         Ks_in = list(src["Ks"])
-        if len(Ks_in) != n_views:
-            raise InputError(f"initial Ks: expected {n_views} matrices (one per view), got "
+        if len(Ks_in) != num_views:
+            raise InputError(f"initial Ks: expected {num_views} matrices (one per view), got "
                              f"{len(Ks_in)}")
         Ks = [_check_K(K, f"initial Ks[{i}]") for i, K in enumerate(Ks_in)]
     elif src.get("K") is not None:
-        Ks = [_check_K(src["K"], "initial K")] * n_views
+        Ks = [_check_K(src["K"], "initial K")] * num_views
     else:
         raise InputError("initial: expected K or Ks")
     if src.get("poses") is not None:
         p = list(src["poses"])
-        if len(p) != n_views:
-            raise InputError(f"initial poses: expected {n_views} (R, t) pairs, got {len(p)}")
+        if len(p) != num_views:
+            raise InputError(f"initial poses: expected {num_views} (R, t) pairs, got {len(p)}")
         poses = []
         for i, pose in enumerate(p):
             try:
@@ -189,7 +124,7 @@ def parse_initial(initial: Any, n_views: int, n_points: int) -> Initial:
         if poses is None:
             raise InputError("initial points: given without poses; pass poses too, or neither")
         pts = require_finite(as_float_array(src["points"], "initial points"), "initial points")
-        if pts.shape != (n_points, 3):
-            raise InputError(f"initial points: expected shape ({n_points}, 3), got {pts.shape}")
+        if pts.shape != (num_points, 3):
+            raise InputError(f"initial points: expected shape ({num_points}, 3), got {pts.shape}")
         points = pts
     return Initial(Ks, poses, points)

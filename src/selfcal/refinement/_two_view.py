@@ -35,7 +35,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..geometry import hat
-from ._bundle import IntrinsicsModel, _exp_so3, _orthonormal_complement
+from ._bundle import SINGULAR_RELATIVE_EIGENVALUE, IntrinsicsModel, exp_so3, orthonormal_complement
 
 #: Iterations of the first-order correction; it converges quadratically: 3 reach the
 #: rounding level (1e-13 px) for inliers, and leave at most ~1e-3 px on gross outliers.
@@ -105,7 +105,7 @@ class TwoViewProblem:
 
     def __post_init__(self) -> None:
         self.t0 = self.t0 / np.linalg.norm(self.t0)
-        self.Bt = _orthonormal_complement(self.t0[None])[0]
+        self.Bt = orthonormal_complement(self.t0[None])[0]
         self.nt = self.intr.size
         self.n_params = self.nt + 5
         self._cache_key: bytes | None = None
@@ -115,7 +115,7 @@ class TwoViewProblem:
         return np.concatenate([self.intr.theta0, np.zeros(5)])
 
     def pose(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R, _ = _exp_so3(c[None, self.nt:self.nt + 3])
+        R, _ = exp_so3(c[None, self.nt:self.nt + 3])
         u = self.t0 + self.Bt @ c[self.nt + 3:]
         return R[0] @ self.R0, u / np.linalg.norm(u)
 
@@ -125,7 +125,7 @@ class TwoViewProblem:
         k = self.intr.values(c[:nt])
         A1, dA1 = _kinv_partials(k[0])
         A2, dA2 = _kinv_partials(k[1])
-        dRw, Jl = _exp_so3(c[None, nt:nt + 3])
+        dRw, Jl = exp_so3(c[None, nt:nt + 3])
         R = dRw[0] @ self.R0
         u = self.t0 + self.Bt @ c[nt + 3:]
         nu = np.linalg.norm(u)
@@ -213,7 +213,6 @@ def covariance_two_view(problem: TwoViewProblem, c: np.ndarray
 
     ``sigma^2 = sum e^2 / (N - n)``: ``m - n`` of the full problem is ``4N - (3N + n)``.
     """
-    from ._bundle import SINGULAR_RELATIVE_EIGENVALUE
 
     J = problem.jacobian(c)
     e = problem.residuals(c)

@@ -9,11 +9,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Calibration, Diagnostics, Status
-from ..validation import as_positive, choice
+from ..tracks import Tracks
+from ..validation import as_count, as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
-from ._init import initialize
-from ._observations import Tracks, parse_initial, parse_observations
+from ._init import PairPoses, initialize
+from ._observations import parse_initial, parse_observations
 
 __all__ = ["LOSSES", "MODELS", "refine_calibration", "tracks_from_views"]
 
@@ -56,23 +57,20 @@ def tracks_from_views(views: Sequence[np.ndarray], visibility: np.ndarray | None
     InputError
         Shapes that do not match, NaN or inf, fewer than two views.
     """
-    tr = parse_observations(list(views), visibility)
-    return np.column_stack([tr.view, tr.point, tr.xy]).astype(np.float64)
+    return Tracks.from_views(list(views), visibility).as_table()
 
 
-def _check_options(model: str, loss: str, loss_scale: float | None,
-                   inlier_threshold: float | None, max_relative_std: float,
-                   max_iterations: int) -> tuple[float | None, float | None, float, int]:
+def check_options(model: str, loss: str, loss_scale: float | None,
+                  inlier_threshold: float | None, max_relative_std: float,
+                  max_iterations: int) -> tuple[float | None, float | None, float, int]:
+    """The refinement options shared by both entry points, checked (InputError)."""
     choice(model, "model", MODELS)
     choice(loss, "loss", LOSSES)
     ls = None if loss_scale is None else as_positive(loss_scale, "loss_scale")
     it = None if inlier_threshold is None else as_positive(inlier_threshold,
                                                            "inlier_threshold")
     mrs = as_positive(max_relative_std, "max_relative_std")
-    if isinstance(max_iterations, (bool, np.bool_)) or not isinstance(
-            max_iterations, (int, np.integer)) or max_iterations < 1:
-        raise InputError(f"max_iterations: expected a positive integer, got {max_iterations!r}")
-    return ls, it, mrs, int(max_iterations)
+    return ls, it, mrs, as_count(max_iterations, "max_iterations")
 
 
 def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular: bool,
@@ -131,9 +129,12 @@ def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str
         "iterations": out.nfev, "passes": out.passes, "inliers": inliers,
         "num_inliers": int(inliers.sum()), "num_observations": M,
         "inlier_threshold": out.threshold, "points_estimated": out.points_ok,
-        "hessian_condition": out.condition, "solver_message": out.message, **notes}
+        "hessian_condition": out.condition, "solver_message": out.message,
+        # why a falsy result is falsy, as values (callers decide on these, not on messages)
+        "evaluation_limit": not out.converged, "determined": bool(determined),
+        "focal_positive": bool(focal_ok), **notes}
     what = (f"{'rotation-only' if out.rotation_only else 'bundle'} adjustment ({solver}) of "
-            f"model {model!r} over {tracks.n_views} views, {int(out.points_ok.sum())} points, "
+            f"model {model!r} over {tracks.num_views} views, {int(out.points_ok.sum())} points, "
             f"{int(inliers.sum())} of {M} observations inliers; RMS reprojection error "
             f"{out.rms_error:.3g} px")
     if not focal_ok or not np.all(np.isfinite(out.theta)):
@@ -160,10 +161,11 @@ def _failure(status: Status, message: str, notes: dict[str, Any]) -> Calibration
                        diagnostics=Diagnostics(message=message, scores=dict(notes)))
 
 
-def refine_calibration(observations: np.ndarray | Sequence[np.ndarray], initial: Any,
+def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray], initial: Any,
                        model: str = "f", loss: str = "huber", *,
                        visibility: np.ndarray | None = None, loss_scale: float | None = None,
                        inlier_threshold: float | None = None, motion: str = "auto",
+                       pair_poses: PairPoses | None = None,
                        solver: str = "auto", max_relative_std: float = MAX_RELATIVE_STD,
                        max_iterations: int = MAX_ITERATIONS) -> Calibration:
     """Maximum-likelihood intrinsics, poses and points from tracks, with the covariance.
@@ -181,17 +183,23 @@ def refine_calibration(observations: np.ndarray | Sequence[np.ndarray], initial:
 
     Parameters
     ----------
-    observations : (M, 4) array or sequence of V (N, 2) arrays
-        Tracks across views, without NaN: either rows ``(view, point, x, y)`` (integer view
-        and point ids, 0-based, each pair at most once), or one (N, 2) pixel array per view
-        with row ``j`` the same point ``j`` in every view, and ``visibility`` saying which
-        entries are observed. Points seen fewer than two times are ignored.
+    observations : Tracks, (M, 4) array or sequence of V (N, 2) arrays
+        Tracks across views, without NaN: :class:`selfcal.tracks.Tracks` as they are, rows
+        ``(view, point, x, y)`` (integer view and point ids, 0-based, each pair at most
+        once; sparse point ids are compacted, ``points`` follow the sorted ids), or one
+        (N, 2) pixel array per view with row ``j`` the same point ``j`` in every view, and
+        ``visibility`` saying which entries are observed. Points seen fewer than two times
+        are ignored.
     initial : Calibration, (3, 3) K, (V, 3, 3) Ks or dict
         Initial intrinsics (``K`` shared or ``Ks`` per view), optionally with ``poses``
         (``(R, t)`` per view, ``X_v = R X_0 + t``, any gauge) and ``points`` ((N, 3) in the
         frame of those poses; triangulated when missing). Without poses they come from the
         essential matrices of view pairs chained from view 0 (every view needs 8 points in
         common with an earlier one). Skew in the initial K is ignored.
+    pair_poses : mapping ``(i, j) -> (R, t)``, optional
+        Relative poses ``X_j = R X_i + t`` of view pairs already estimated (e.g. by
+        :meth:`selfcal.twoview.TwoViewGeometry.with_pose`): the chained initialization uses
+        them instead of estimating them again.
     model : {"f", "f1f2", "f+pp", "full"}
         Refined intrinsics (zero skew throughout): ``"f"`` one focal length ``fx = fy`` for
         all views, principal points held at their initial values; ``"f1f2"`` one focal
@@ -292,19 +300,19 @@ def refine_calibration(observations: np.ndarray | Sequence[np.ndarray], initial:
     >>> bool(cal), bool(np.abs(cal.K - trial.K).max() < 15)
     (True, True)
     """
-    ls, thr, mrs, max_it = _check_options(model, loss, loss_scale, inlier_threshold,
+    ls, thr, mrs, max_it = check_options(model, loss, loss_scale, inlier_threshold,
                                           max_relative_std, max_iterations)
     choice(motion, "motion", _MOTIONS)
     choice(solver, "solver", _SOLVERS)
     tracks = parse_observations(observations, visibility)
-    init = parse_initial(initial, tracks.n_views, tracks.n_points)
-    if model == "f1f2" and tracks.n_views < 2:
+    init = parse_initial(initial, tracks.num_views, tracks.num_points)
+    if model == "f1f2" and tracks.num_views < 2:
         raise InputError("model 'f1f2': expected at least two views")
-    counts = tracks.counts()
+    counts = tracks.lengths
     if np.count_nonzero(counts >= 2) < 6:
         raise InputError(f"observations: expected at least 6 points seen in two or more "
                          f"views, got {int(np.count_nonzero(counts >= 2))}")
-    candidates, notes = initialize(tracks, init, motion)
+    candidates, notes = initialize(tracks, init, motion, pair_poses)
     intr = intrinsics_model(model, init.Ks)
     out: Outcome | str = "no initialization"
     used = ""
@@ -342,7 +350,7 @@ def _run(tracks: Tracks, intr: IntrinsicsModel, kind: str, R: np.ndarray, t: np.
         X = np.column_stack([X[:, :3], X[:, 3] * s])
         X /= np.linalg.norm(X, axis=1, keepdims=True)
     notes["scale_view"] = scale_view if not rotation_only else None
-    if tracks.n_views == 2 and not rotation_only and solver in ("auto", "reduced"):
+    if tracks.num_views == 2 and not rotation_only and solver in ("auto", "reduced"):
         ids, x1, x2 = tracks.pair(0, 1)
         out = refine_two_view(x1, x2, intr, R[1], t[1], active=None, loss=loss,
                               loss_scale=ls, inlier_threshold=thr, max_nfev=max_it,
@@ -350,9 +358,9 @@ def _run(tracks: Tracks, intr: IntrinsicsModel, kind: str, R: np.ndarray, t: np.
         if isinstance(out, Outcome):
             out = _expand_pair(out, ids, tracks)
         return out, "reduced"
-    n_params = n_theta + (3 if rotation_only else 6) * (tracks.n_views - 1) - (
+    n_params = n_theta + (3 if rotation_only else 6) * (tracks.num_views - 1) - (
         0 if rotation_only else 1)
-    n_full = n_params + (2 if rotation_only else 3) * tracks.n_points
+    n_full = n_params + (2 if rotation_only else 3) * tracks.num_points
     reduced = solver == "reduced" or (solver == "auto" and n_full > DENSE_MAX_PARAMETERS)
     out = refine_tracks(tracks, intr, R, t, X, rotation_only=rotation_only,
                         scale_view=scale_view, loss=loss, loss_scale=ls,
@@ -363,7 +371,7 @@ def _run(tracks: Tracks, intr: IntrinsicsModel, kind: str, R: np.ndarray, t: np.
 
 def _expand_pair(out: Outcome, ids: np.ndarray, tracks: Tracks) -> Outcome:
     """Map a two-view outcome on the shared points ``ids`` back to all points/observations."""
-    N = tracks.n_points
+    N = tracks.num_points
     point_active = np.zeros(N, dtype=bool)
     point_active[ids] = out.active
     X = np.tile([0.0, 0.0, 1.0, 1.0], (N, 1))

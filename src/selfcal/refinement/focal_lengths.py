@@ -8,14 +8,24 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
+from ..fundamental import estimate_fundamental
 from ..geometry import hat
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center
-from ..results import Diagnostics, FocalResult, Status
-from ..validation import as_point_pair, as_positive, as_rng, as_vector, choice
+from ..results import Diagnostics, FocalResult, FundamentalResult, Status
+from ..validation import (
+    as_flag,
+    as_fundamental,
+    as_point_pair,
+    as_positive,
+    as_rng,
+    as_vector,
+    choice,
+)
 from ._bundle import intrinsics_model
 from ._engine import Outcome, refine_two_view
 from ._init import pose_from_essential, rays
-from .calibration import LOSSES, MAX_ITERATIONS, MAX_RELATIVE_STD, assess
+from .calibration import MAX_ITERATIONS, MAX_RELATIVE_STD, assess, check_options
 
 __all__ = ["PRIOR_FOCAL_FACTOR", "estimate_focal_lengths"]
 
@@ -44,10 +54,28 @@ def _image_sizes(image_size: Any) -> tuple[tuple[float, float], tuple[float, flo
                      f"got {image_size!r}")
 
 
+def _given_fundamental(fundamental: Any, n: int) -> FundamentalResult:
+    """The caller's ``(F, inliers)`` as the result of a robust fit."""
+    try:
+        F, inliers = fundamental
+    except (TypeError, ValueError):
+        raise InputError("fundamental: expected an (F, inliers) pair") from None
+    F = as_fundamental(F, "fundamental F")
+    mask = np.asarray(inliers)
+    if mask.dtype != bool or mask.shape != (n,):
+        raise InputError(f"fundamental inliers: expected a ({n},) bool mask over the matches, "
+                         f"got shape {mask.shape} and dtype {mask.dtype}")
+    if mask.sum() < 8:
+        return FundamentalResult(F=None, status=Status.TOO_FEW_INLIERS, inliers=mask,
+                                 diagnostics=Diagnostics(message=f"{int(mask.sum())} inliers "
+                                                         "given, at least 8 needed"))
+    return FundamentalResult(F=F / np.linalg.norm(F), status=Status.OK, inliers=mask,
+                             diagnostics=Diagnostics(message="given",
+                                                     scores={"method": "given"}))
+
+
 def _closed_form(F: np.ndarray, pp1: np.ndarray, pp2: np.ndarray, shared: bool,
                  method: str) -> FocalResult:
-    from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
-
     if shared:
         return shared_focal_from_fundamental(F, pp1, method=method, pp2=pp2)
     return focal_lengths_from_fundamental(F, pp1, pp2, method=method)
@@ -84,11 +112,15 @@ def _result(status: Status, message: str, scores: dict[str, Any], *, shared: boo
                        inliers=inliers, F=F, method=method)
 
 
-def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] | None = None,
-                           pp2: Sequence[float] | None = None, shared: bool = True,
-                           refine: bool = True, rng: np.random.Generator | int | None = None, *,
+def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
+                           principal_point1: Sequence[float] | None = None,
+                           principal_point2: Sequence[float] | None = None, *,
+                           shared_focal: bool = True, refine: bool = True,
+                           rng: np.random.Generator | int | None = None,
                            image_size: Any = None, method: str = "auto",
-                           threshold: float = 1.0, closed_form: str = "newsam",
+                           threshold: float = 1.0,
+                           fundamental: tuple[np.ndarray, np.ndarray] | None = None,
+                           closed_form: str = "newsam",
                            loss: str = "huber", loss_scale: float | None = None,
                            inlier_threshold: float | None = None,
                            max_relative_std: float = MAX_RELATIVE_STD,
@@ -108,11 +140,11 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
     ----------
     x1, x2 : (N, 2) array_like, N >= 8
         Matching pixel coordinates in image 1 and image 2, possibly with outliers.
-    pp1, pp2 : (2,) array_like, optional
+    principal_point1, principal_point2 : (2,) array_like, optional
         Principal points (px). Default: the centre ``((w - 1)/2, (h - 1)/2)`` of
         ``image_size`` (:func:`selfcal.geometry.image_center`); required when
-        ``image_size`` is not given. ``pp2`` defaults to ``pp1``.
-    shared : bool
+        ``image_size`` is not given. ``principal_point2`` defaults to ``principal_point1``.
+    shared_focal : bool
         One focal length for both views (same camera, ``f``) or one per view (``f1``, ``f2``).
     refine : bool
         Refine by bundle adjustment (default). ``False`` returns the closed form on the
@@ -126,6 +158,10 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
         ``"lo-ransac"``, ``"8pt"``).
     threshold : float
         Sampson-distance inlier threshold (px) of the robust F.
+    fundamental : (F, inliers), optional
+        A robust fit already made on these matches (e.g. ``(g.F, g.inliers)`` of a
+        :class:`~selfcal.twoview.TwoViewGeometry`): F is not estimated again, ``method``
+        and ``threshold`` are not used.
     closed_form : {"newsam", "sturm", "bougnoux"}
         Initialization: ``"newsam"`` (either model), ``"sturm"`` (shared), ``"bougnoux"``
         (two focal lengths).
@@ -178,7 +214,7 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
     --------
     >>> from selfcal.refinement import estimate_focal_lengths
     >>> from selfcal.simulation import general_motion, add_outliers
-    >>> scene = general_motion(0, n_points=200)                  # f = 800 px, 640 x 480
+    >>> scene = general_motion(0, n_points=200)                    # f = 800 px, 640 x 480
     >>> x1, x2 = scene.observations(noise=1.0, rng=1)
     >>> x1, x2, _ = add_outliers(x1, x2, 0.2, scene.image_size, rng=2)
     >>> res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=0)
@@ -187,32 +223,29 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray, pp1: Sequence[float] 
     """
     x1, x2 = as_point_pair(x1, x2, 8)
     sizes = _image_sizes(image_size)
+    pp1, pp2 = principal_point1, principal_point2
     if pp1 is None and sizes is None:
-        raise InputError("pp1: expected principal points or image_size (for the image "
-                         "centre), got neither")
-    p1 = as_vector(pp1, "pp1", 2) if pp1 is not None else np.array(image_center(sizes[0]))
+        raise InputError("principal_point1: expected principal points or image_size (for the "
+                         "image centre), got neither")
+    p1 = (as_vector(pp1, "principal_point1", 2) if pp1 is not None
+          else np.array(image_center(sizes[0])))
     if pp2 is not None:
-        p2 = as_vector(pp2, "pp2", 2)
+        p2 = as_vector(pp2, "principal_point2", 2)
     elif pp1 is not None:
         p2 = p1.copy()
     else:
         p2 = np.array(image_center(sizes[1]))
-    shared = bool(shared)
+    shared = as_flag(shared_focal, "shared_focal")
+    refine = as_flag(refine, "refine")
     choice(closed_form, "closed_form", CLOSED_FORMS_SHARED if shared else CLOSED_FORMS_TWO)
-    choice(loss, "loss", LOSSES)
     threshold = as_positive(threshold, "threshold")
-    ls = None if loss_scale is None else as_positive(loss_scale, "loss_scale")
-    it = None if inlier_threshold is None else as_positive(inlier_threshold,
-                                                           "inlier_threshold")
-    mrs = as_positive(max_relative_std, "max_relative_std")
-    if isinstance(max_iterations, (bool, np.bool_)) or not isinstance(
-            max_iterations, (int, np.integer)) or max_iterations < 1:
-        raise InputError(f"max_iterations: expected a positive integer, got {max_iterations!r}")
+    ls, it, mrs, max_iterations = check_options("f", loss, loss_scale, inlier_threshold,
+                                                max_relative_std, max_iterations)
     g = as_rng(rng)
-
-    from ..fundamental import estimate_fundamental
-
-    fres = estimate_fundamental(x1, x2, method=method, threshold=threshold, rng=g)
+    if fundamental is None:
+        fres = estimate_fundamental(x1, x2, method=method, threshold=threshold, rng=g)
+    else:
+        fres = _given_fundamental(fundamental, len(x1))
     fscores = {"status": str(fres.status), "method": fres.diagnostics.scores.get("method"),
                "num_inliers": fres.num_inliers, "threshold": threshold,
                "configuration": fres.diagnostics.configuration}
