@@ -78,7 +78,8 @@ class Task:
 def natural_key(text: str) -> tuple:
     """Sort key under which ``img2.jpg`` comes before ``img10.jpg`` (digit runs as numbers)."""
     parts = re.split(r"(\d+)", text)
-    return tuple((0, int(p), p) if p.isdigit() else (1, p.lower(), p) for p in parts if p)
+    folded = tuple((0, int(p), "") if p.isdigit() else (1, 0, p.lower()) for p in parts if p)
+    return folded, text  # case-insensitive, then by the exact name
 
 
 def images_in_folder(folder: str | Path) -> list[Path]:

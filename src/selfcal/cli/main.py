@@ -12,7 +12,7 @@ from ..errors import InputError
 from ._common import EXIT_CODES_HELP, EXIT_INPUT
 
 # Each module defines ``register(subparsers)``, which adds its parser with ``func=run``.
-SUBCOMMANDS = ("calibrate", "demo", "focal", "kruppa", "rotating", "reproduce")
+SUBCOMMANDS = ("calibrate", "demo", "focal", "kruppa", "rotating", "reproduce", "batch")
 
 
 def build_parser() -> argparse.ArgumentParser:
