@@ -215,14 +215,24 @@ def test_error_rows_do_not_stop_the_batch(tmp_path, client):
         f"good,{EXAMPLE / '001.jpg'};{EXAMPLE / '003.jpg'}",
         f"missing,{tmp_path / 'no-such-folder'}",
         f"single,{EXAMPLE / '001.jpg'}",
+        f"broken,{EXAMPLE}",
     ])
     out = tmp_path / "r.jsonl"
-    s = run_batch(manifest, out, options=OPTIONS, client=client, progress=False)
+
+    def fail_in_worker(task):
+        if task.name == "broken":
+            raise RuntimeError("the worker failed")  # the future itself raises
+
+    s = run_batch(manifest, out, options=OPTIONS, client=client, progress=False,
+                  task_hook=fail_in_worker)
     by = {r["name"]: r for r in read_results(out)}
     assert by["good"]["status"] == "OK"
     assert by["missing"]["status"] == "ERROR" and "no such file" in by["missing"]["reason"]
     assert by["single"]["status"] == "ERROR" and "two images" in by["single"]["reason"]
-    assert s.counts == {"OK": 1, "ERROR": 2} and s.num_failed == 2
+    assert by["broken"]["status"] == "ERROR"
+    assert by["broken"]["reason"] == ("the task failed on the cluster: RuntimeError: the "
+                                      "worker failed")
+    assert s.counts == {"OK": 1, "ERROR": 3} and s.num_failed == 3
 
 
 def test_timeout_row(tmp_path, client):
@@ -234,6 +244,12 @@ def test_timeout_row(tmp_path, client):
     (row,) = read_results(out)
     assert row["status"] == "TIMEOUT" and "timeout of 0.05 s" in row["reason"]
     assert s.counts == {"TIMEOUT": 1} and s.num_failed == 1
+    # a plain rerun keeps the row; --retry-failed runs it again and the new row counts
+    assert run_batch(manifest, out, options=OPTIONS, client=client).num_run == 0
+    s = run_batch(manifest, out, options=OPTIONS, client=client, progress=False,
+                  retry_failed=True)
+    assert [r["status"] for r in read_results(out)] == ["TIMEOUT", "OK"]
+    assert s.num_run == 1 and s.counts == {"OK": 1} and s.num_failed == 0
 
 
 def test_cli_on_a_running_scheduler_with_report(tmp_path, client, capsys):

@@ -20,8 +20,8 @@ from typing import Any
 from .manifest import Task, read_manifest
 from .report import write_report
 from .results import append_row, read_results
-from .summary import BatchSummary, summarize
-from .task import ERROR, THREAD_ENV, BatchOptions, error_row, run_task
+from .summary import BatchSummary, latest_rows, summarize
+from .task import ERROR, THREAD_ENV, TIMEOUT, BatchOptions, error_row, run_task
 
 __all__ = ["batch_client", "default_workers", "run_batch"]
 
@@ -104,7 +104,7 @@ def _execute(client: Any, tasks: Sequence[Task], options: BatchOptions, results:
                                 f"{type(exc).__name__}: {exc}", error=type(exc).__name__)
             append_row(results, row)
             written += 1
-            failed += row.get("status") in ("ERROR", "TIMEOUT")
+            failed += row.get("status") in (ERROR, TIMEOUT)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"{failed} failed", refresh=False)
@@ -118,7 +118,8 @@ def _execute(client: Any, tasks: Sequence[Task], options: BatchOptions, results:
 def run_batch(manifest: str | Path | Sequence[Task], results: str | Path, *,
               options: BatchOptions | None = None, client: Any = None,
               workers: int | None = None, scheduler: str | None = None,
-              report: str | Path | None = None, progress: bool | None = None,
+              report: str | Path | None = None, retry_failed: bool = False,
+              progress: bool | None = None,
               task_hook: Callable[[Task], Any] | None = None) -> BatchSummary:
     """Calibrate every sequence of ``manifest`` not yet in ``results``, on Dask.
 
@@ -130,6 +131,9 @@ def run_batch(manifest: str | Path | Sequence[Task], results: str | Path, *,
         JSON Lines file; one row is appended per finished task (the ``--json`` object of
         ``selfcal calibrate`` plus ``name``, ``wall_time_s`` and ``selfcal_version``, or an
         ``ERROR``/``TIMEOUT`` row with its ``reason``). Names already in it are skipped.
+    retry_failed : bool
+        Also run the names whose latest row is ``ERROR`` or ``TIMEOUT`` (their new row is
+        appended; readers take the latest row of a name).
     options : BatchOptions, optional
         Resolution, seed and timeout of every task.
     client : dask.distributed.Client, optional
@@ -149,7 +153,9 @@ def run_batch(manifest: str | Path | Sequence[Task], results: str | Path, *,
     tasks = read_manifest(manifest) if isinstance(manifest, (str, Path)) else list(manifest)
     options = options or BatchOptions()
     results = Path(results)
-    done = {row["name"] for row in read_results(results)}
+    latest = latest_rows(read_results(results))
+    done = {name for name, row in latest.items()
+            if not (retry_failed and row.get("status") in (ERROR, TIMEOUT))}
     todo = [t for t in tasks if t.name not in done]
     written = 0
     if todo:

@@ -51,6 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                             "selfcal and must see the manifest's paths)")
     p.add_argument("--timeout", type=_positive_float, default=None, metavar="SECONDS",
                    help="stop a task after this long; its row gets status TIMEOUT")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="also rerun the sequences whose row is ERROR or TIMEOUT")
     p.add_argument("--max-side", type=_positive_int, default=None, metavar="PX",
                    help="downscale images so that the longer side is at most PX for feature "
                         "detection (default: that of selfcal calibrate)")
@@ -70,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = run_batch(args.manifest, args.out, options=options, workers=args.workers,
                             scheduler=args.scheduler, report=args.report,
+                            retry_failed=args.retry_failed,
                             progress=False if args.quiet else None)
     except ImportError as exc:
         print(f"selfcal batch: error: {exc}", file=sys.stderr)
