@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import selfcal
-from selfcal import InputError, calibrate_images
+from selfcal import CalibrationOptions, InputError, calibrate_images
 from selfcal.batch import (
     BatchOptions,
     Task,
@@ -133,7 +133,8 @@ def test_task_inputs_folder_list_and_missing(tmp_path):
 def test_row_is_the_calibrate_json_plus_name_and_version():
     row = run_task_here(Task("ex", str(EXAMPLE)), OPTIONS)
     images = sorted(str(p) for p in EXAMPLE.glob("*.jpg"))
-    direct = calibrate_images(images, max_side=MAX_SIDE, progress=False, rng=0).as_dict()
+    direct = calibrate_images(images, CalibrationOptions(max_side=MAX_SIDE), progress=False,
+                              rng=0).as_dict()
     assert row["name"] == "ex" and row["selfcal_version"] == selfcal.__version__
     assert {k: v for k, v in row.items() if k not in ("name", "selfcal_version", "timings")} == \
         {k: v for k, v in direct.items() if k != "timings"}

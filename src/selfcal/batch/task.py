@@ -27,7 +27,7 @@ from typing import Any
 
 from .. import __version__
 from ..errors import InputError
-from ..pipeline import ImageCalibration, calibrate_images
+from ..pipeline import CalibrationOptions, ImageCalibration, calibrate_images
 from ..pipeline.features import DEFAULT_MAX_SIDE
 from ..threads import limit_threads
 from .manifest import Task, task_inputs
@@ -76,9 +76,10 @@ class BatchOptions:
 def calibrate_task(task: Task, options: BatchOptions) -> ImageCalibration:
     """The one place where a manifest row becomes a :func:`selfcal.calibrate_images` call."""
     extra = {} if task.max_frames is None else {"max_frames": task.max_frames}
-    return calibrate_images(task_inputs(task), principal_point=task.principal_point,
-                            prior_focal=task.prior_focal, max_side=options.max_side,
-                            progress=False, rng=options.seed, **extra)
+    calibration = CalibrationOptions(principal_point=task.principal_point,
+                                     prior_focal=task.prior_focal, max_side=options.max_side,
+                                     **extra)
+    return calibrate_images(task_inputs(task), calibration, progress=False, rng=options.seed)
 
 
 def error_row(name: str, status: str, reason: str, **extra: Any) -> dict[str, Any]:
