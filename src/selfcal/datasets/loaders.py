@@ -1,7 +1,8 @@
 """Loaders for the real image sets with ground truth in ``../shared/data``.
 
 Each loader returns a frozen dataclass of plain numpy arrays and :class:`~pathlib.Path` objects
-and raises :class:`~selfcal.errors.InputError` when a file it needs is missing. The folder is
+and raises :class:`~selfcal.errors.InputError` when a file it needs is missing or malformed
+(never a decoding, parsing or key error). The folder is
 found by :func:`shared_data_dir` (``$SELFCAL_SHARED_DATA``, else ``../shared/data`` beside the
 repository) unless ``root`` is passed. Pixel origin: top-left, x right, y down.
 
@@ -12,6 +13,7 @@ attribution; only the Merton and Middlebury sets may be redistributed.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import rotation_from_axis_angle
-from .io import decompose_projection, load_intrinsics, load_table, require_file
+from .io import decompose_projection, load_intrinsics, load_table, read_text, require_file
 
 __all__ = [
     "ChessboardSequence",
@@ -168,17 +170,38 @@ class MertonCollege:
         return x, vis
 
 
-def _read_nview(path: Path, num_views: int) -> np.ndarray:
+def _read_nview(path: Path, num_views: int, num_corners: Sequence[int]) -> np.ndarray:
+    """The n-view track table: one line per track, a corner index per view or ``*``."""
     rows = []
-    for line in path.read_text().splitlines():
+    for lineno, line in enumerate(read_text(path, "Merton tracks").splitlines(), start=1):
         parts = line.split()
         if not parts:
             continue
         if len(parts) != num_views:
-            raise InputError(f"nview-corners: expected {num_views} entries per line, got "
-                             f"{len(parts)} in {str(path)!r}")
-        rows.append([-1 if p == "*" else int(p) for p in parts])
+            raise InputError(f"Merton tracks: line {lineno} of {str(path)!r}: expected "
+                             f"{num_views} entries, got {len(parts)}")
+        row = []
+        for v, p in enumerate(parts):
+            if p == "*":
+                row.append(-1)
+                continue
+            try:
+                k = int(p)
+            except ValueError:
+                raise InputError(f"Merton tracks: line {lineno} of {str(path)!r}: expected a "
+                                 f"corner index or '*', got {p!r}") from None
+            if not 0 <= k < num_corners[v]:
+                raise InputError(f"Merton tracks: line {lineno} of {str(path)!r}: corner "
+                                 f"index {k} of view {v + 1} is out of range (0 to "
+                                 f"{num_corners[v] - 1})")
+            row.append(k)
+        rows.append(row)
     return np.array(rows, dtype=np.int64).reshape(-1, num_views)
+
+
+def _source(path: Path) -> str:
+    """The attribution text beside a data set ('' when absent)."""
+    return read_text(path, "source") if path.is_file() else ""
 
 
 def load_merton(root: str | Path | None = None) -> MertonCollege:
@@ -196,14 +219,15 @@ def load_merton(root: str | Path | None = None) -> MertonCollege:
     Raises
     ------
     InputError
-        If the folder or one of its files is missing.
+        If the folder or one of its files is missing or malformed (the message names the file
+        and line; a track's corner index out of range is refused).
     """
     folder = _folder(root, MERTON)
     images = tuple(require_file(folder / "images" / f"{v:03d}.jpg", "Merton image")
                    for v in (1, 2, 3))
     Ps, Ks, Rs, ts, corners = [], [], [], [], []
     for v in (1, 2, 3):
-        P = load_table(folder / "2D" / f"{v:03d}.P", "Merton camera")
+        P = load_table(folder / "2D" / f"{v:03d}.P", "Merton camera", columns=4)
         if P.shape != (3, 4):
             raise InputError(f"Merton camera: expected a 3x4 matrix, got {P.shape}")
         K, R, t = decompose_projection(P)
@@ -211,10 +235,14 @@ def load_merton(root: str | Path | None = None) -> MertonCollege:
         Ks.append(K)
         Rs.append(R)
         ts.append(t)
-        corners.append(load_table(folder / "2D" / f"{v:03d}.corners", "Merton corners"))
-    tracks = _read_nview(require_file(folder / "2D" / "nview-corners", "Merton tracks"), 3)
-    points = load_table(folder / "3D" / "p3d", "Merton 3D points")
-    source = (folder / "SOURCE.txt").read_text() if (folder / "SOURCE.txt").is_file() else ""
+        corners.append(load_table(folder / "2D" / f"{v:03d}.corners", "Merton corners",
+                                  columns=2))
+    tracks = _read_nview(folder / "2D" / "nview-corners", 3, [len(c) for c in corners])
+    points = load_table(folder / "3D" / "p3d", "Merton 3D points", columns=3)
+    if len(points) != len(tracks):
+        raise InputError(f"Merton: expected one 3D point per track, got {len(points)} points "
+                         f"and {len(tracks)} tracks")
+    source = _source(folder / "SOURCE.txt")
     return MertonCollege(images=images, image_size=_image_size(images[0]), P=np.array(Ps),
                          K=np.array(Ks), R=np.array(Rs), t=np.array(ts), corners=tuple(corners),
                          tracks=tracks, points3d=points, source=source)
@@ -257,7 +285,7 @@ def load_uzh_pair(root: str | Path | None = None) -> TwoViewPair:
     m2 = load_table(folder / "matches0002.txt", "UZH matches")
     if m1.shape[0] != 2 or m1.shape != m2.shape:
         raise InputError(f"UZH matches: expected two 2xN tables, got {m1.shape} and {m2.shape}")
-    source = (folder / "SOURCE.txt").read_text() if (folder / "SOURCE.txt").is_file() else ""
+    source = _source(folder / "SOURCE.txt")
     return TwoViewPair(images=images, image_size=_image_size(images[0]), x1=m1.T.copy(),
                        x2=m2.T.copy(), K=UZH_K.copy(), source=source)
 
@@ -297,19 +325,21 @@ class TempleRing:
 def load_temple_ring(root: str | Path | None = None) -> TempleRing:
     """Load Middlebury templeSparseRing (16 views, K, R, t per view)."""
     folder = _folder(root, TEMPLE)
-    par = require_file(folder / "templeSR_par.txt", "temple parameters")
-    lines = [ln.split() for ln in par.read_text().splitlines() if ln.strip()]
+    par = folder / "templeSR_par.txt"
+    lines = [ln.split() for ln in read_text(par, "temple parameters").splitlines()
+             if ln.strip()]
     try:
         n = int(lines[0][0])
         rows = lines[1:1 + n]
         names = [r[0] for r in rows]
-        nums = np.array([[float(v) for v in r[1:]] for r in rows])
+        nums = np.array([[float(v) for v in r[1:]] for r in rows if len(r) == 22])
     except (ValueError, IndexError) as exc:
         raise InputError(f"temple parameters: could not parse {str(par)!r} ({exc})") from None
-    if nums.shape != (n, 21):
-        raise InputError(f"temple parameters: expected {n} lines of a name and 21 numbers")
+    if n < 1 or nums.shape != (n, 21) or not np.all(np.isfinite(nums)):
+        raise InputError(f"temple parameters: expected {n} lines of a name and 21 finite "
+                         f"numbers in {str(par)!r}")
     images = tuple(require_file(folder / name, "temple image") for name in names)
-    source = (folder / "SOURCE.txt").read_text() if (folder / "SOURCE.txt").is_file() else ""
+    source = _source(folder / "SOURCE.txt")
     return TempleRing(images=images, image_size=_image_size(images[0]),
                       K=nums[:, :9].reshape(n, 3, 3), R=nums[:, 9:18].reshape(n, 3, 3),
                       t=nums[:, 18:21].copy(), source=source)
@@ -379,9 +409,17 @@ def load_motorcycle(root: str | Path | None = None) -> StereoPair:
     images = (require_file(folder / "motorcycle_left.png", "motorcycle image"),
               require_file(folder / "motorcycle_right.png", "motorcycle image"))
     npz = require_file(folder / "motorcycle_disp.npz", "motorcycle disparity")
-    with np.load(npz) as data:
-        disp = np.asarray(data["arr_0"], dtype=np.float64)
-    source = (folder / "README.txt").read_text() if (folder / "README.txt").is_file() else ""
+    try:
+        with np.load(npz, allow_pickle=False) as data:
+            disp = np.asarray(data["arr_0"], dtype=np.float64)
+    except (OSError, ValueError, KeyError, EOFError, TypeError, AttributeError) as exc:
+        # not an .npz, truncated, no arr_0, or not numbers
+        raise InputError(f"motorcycle disparity: could not read {str(npz)!r} "
+                         f"({type(exc).__name__}: {exc})") from None
+    if disp.ndim != 2:
+        raise InputError(f"motorcycle disparity: expected a 2-D array in {str(npz)!r}, got "
+                         f"shape {disp.shape}")
+    source = _source(folder / "README.txt")
     c = MOTORCYCLE_CALIBRATION
     return StereoPair(images=images, image_size=_image_size(images[0]), f=c["f"],
                       cx_left=c["cx_left"], cx_right=c["cx_right"], cy=c["cy"],
@@ -451,15 +489,22 @@ def load_chessboard(root: str | Path | None = None) -> ChessboardSequence:
     folder = _folder(root, CHESSBOARD)
     K = load_intrinsics(folder / "K.txt")
     D = load_table(folder / "D.txt", "chessboard distortion").ravel()
-    poses = load_table(folder / "poses.txt", "chessboard poses")
+    poses = load_table(folder / "poses.txt", "chessboard poses", columns=6)
     if poses.shape[1] != 6 or D.size != 2:
         raise InputError("chessboard: expected 6 numbers per pose line and 2 in D.txt")
     img_dir = folder / "images"
     paths = sorted(img_dir.glob("img_*.jpg")) if img_dir.is_dir() else []
     if not paths:
         raise InputError(f"chessboard: no images in {str(img_dir)!r}")
-    frames = np.array([int(p.stem.split("_")[1]) for p in paths], dtype=np.int64)
-    source = (folder / "SOURCE.txt").read_text() if (folder / "SOURCE.txt").is_file() else ""
+    try:
+        frames = np.array([int(p.stem.split("_")[1]) for p in paths], dtype=np.int64)
+    except (ValueError, IndexError):
+        raise InputError(f"chessboard: expected images named img_NNNN.jpg in "
+                         f"{str(img_dir)!r}") from None
+    if frames.min() < 1 or frames.max() > len(poses):
+        raise InputError(f"chessboard: frame numbers {frames.min()}-{frames.max()} outside "
+                         f"the {len(poses)} poses of poses.txt")
+    source = _source(folder / "SOURCE.txt")
     return ChessboardSequence(images=tuple(paths), frames=frames,
                               image_size=_image_size(paths[0]), K=K, D=D, rvecs=poses[:, :3],
                               tvecs=poses[:, 3:], source=source)
@@ -491,6 +536,6 @@ def load_sceaux(root: str | Path | None = None) -> SceauxCastle:
     if not paths:
         raise InputError(f"Sceaux: no images in {str(folder / 'images')!r}")
     K = load_intrinsics(folder / "images" / "K.txt")
-    source = (folder / "SOURCE.txt").read_text() if (folder / "SOURCE.txt").is_file() else ""
+    source = _source(folder / "SOURCE.txt")
     return SceauxCastle(images=tuple(paths), image_size=_image_size(paths[0]), K=K,
                         source=source)
