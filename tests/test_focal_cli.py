@@ -43,8 +43,9 @@ def run_json(capsys, argv: list[str]) -> tuple[int, dict]:
 def test_fundamental_two_focal_json(tmp_path, capsys, rng):
     scene = good_scene(rng)
     path = write_matrix(tmp_path / "F.txt", scene.fundamental(0, 1))
-    code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "319.5,239.5",
-                                  "--pp2", "319.5,239.5"])
+    code, out = run_json(capsys, ["focal", "--fundamental", path,
+                                  "--principal-point1", "319.5,239.5",
+                                  "--principal-point2", "319.5,239.5"])
     assert code == 0 and out["status"] == "OK"
     assert abs(out["f1"] / 700.0 - 1) < EXACT_REL and abs(out["f2"] / 950.0 - 1) < EXACT_REL
     assert out["method"] == "newsam"
@@ -64,13 +65,14 @@ def test_fundamental_human_summary(tmp_path, capsys, rng):
 def test_shared_on_a_verging_head(tmp_path, capsys):
     F = verging_stereo_head((5.0, 12.0), 0, focal=800.0).fundamental(0, 1)
     path = write_matrix(tmp_path / "F.txt", F)
-    code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "320,240"])
+    code, out = run_json(capsys, ["focal", "--fundamental", path, "--principal-point1", "320,240"])
     assert code == 3 and out["status"] == "DEGENERATE"  # two focal lengths: class (i)
     assert out["diagnostics"]["configuration"] == "coplanar optical axes"
     assert out["f1"] is None
     for method in ("newsam", "sturm"):
-        code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "320,240",
-                                      "--shared", "--method", method])
+        code, out = run_json(capsys, ["focal", "--fundamental", path,
+                                      "--principal-point1", "320,240",
+                                      "--shared-focal", "--method", method])
         assert code == 0 and abs(out["f"] / 800.0 - 1) < EXACT_REL
         assert out["f1"] == out["f2"] == out["f"]
 
@@ -78,11 +80,12 @@ def test_shared_on_a_verging_head(tmp_path, capsys):
 def test_several_matrices_give_a_batch(tmp_path, capsys, rng):
     F = np.stack([good_scene(rng).fundamental(0, 1), np.zeros((3, 3))])
     path = write_matrix(tmp_path / "F.txt", F)
-    code, out = run_json(capsys, ["focal", "--fundamental", path, "--pp1", "319.5,239.5"])
+    code, out = run_json(capsys, ["focal", "--fundamental", path,
+                                  "--principal-point1", "319.5,239.5"])
     assert code == 3  # one of them failed
     assert out["status"] == ["OK", "DEGENERATE"]
     assert out["f1"][1] is None and abs(out["f1"][0] / 700.0 - 1) < EXACT_REL
-    assert main(["focal", "--fundamental", path, "--pp1", "319.5,239.5"]) == 3
+    assert main(["focal", "--fundamental", path, "--principal-point1", "319.5,239.5"]) == 3
     assert "[1] DEGENERATE" in capsys.readouterr().out
 
 
@@ -93,7 +96,8 @@ def test_matches_are_estimated_robustly(tmp_path, capsys, rng):
     x1, x2, _ = add_outliers(x1, x2, 0.2, scene.image_size, rng)
     path = tmp_path / "m.txt"
     np.savetxt(path, np.c_[x1, x2])
-    code, out = run_json(capsys, ["focal", "--matches", str(path), "--pp1", "319.5,239.5",
+    code, out = run_json(capsys, ["focal", "--matches", str(path),
+                                  "--principal-point1", "319.5,239.5",
                                   "--estimator", "lo-ransac", "--seed", "3"])
     assert out["fundamental"]["status"] == "OK"
     assert out["fundamental"]["num_inliers"] >= 140
@@ -106,7 +110,7 @@ def test_matches_without_principal_points_use_a_documented_guess(tmp_path, capsy
     path = tmp_path / "m.txt"
     np.savetxt(path, np.c_[scene.project(0), scene.project(1)])
     code, out = run_json(capsys, ["focal", "--matches", str(path), "--estimator", "8pt",
-                                  "--shared"])
+                                  "--shared-focal"])
     assert "bounding-box" in out["principal_points"]["source"]
     assert out["status"] in ("OK", "IMAGINARY_FOCAL", "DEGENERATE") and code in (0, 3)
 
@@ -118,7 +122,8 @@ def test_pure_rotation_matches_are_reported_degenerate(tmp_path, capsys, rng):
     path = tmp_path / "m.txt"
     np.savetxt(path, np.c_[add_noise(scene.project(0), 0.5, rng),
                            add_noise(scene.project(1), 0.5, rng)])
-    code, out = run_json(capsys, ["focal", "--matches", str(path), "--pp1", "319.5,239.5",
+    code, out = run_json(capsys, ["focal", "--matches", str(path),
+                                  "--principal-point1", "319.5,239.5",
                                   "--estimator", "lo-ransac"])
     assert code == 3 and out["status"] != "OK"
     assert out["f1"] is None and out["f2"] is None
@@ -127,12 +132,13 @@ def test_pure_rotation_matches_are_reported_degenerate(tmp_path, capsys, rng):
 
 @pytest.mark.parametrize("argv", [
     ["focal"],  # neither --fundamental nor --matches
-    ["focal", "--fundamental", "missing.txt", "--pp1", "0,0"],
+    ["focal", "--fundamental", "missing.txt", "--principal-point1", "0,0"],
     ["focal", "--fundamental", "F.txt"],  # no principal point
-    ["focal", "--fundamental", "F.txt", "--pp1", "1;2"],
-    ["focal", "--fundamental", "F.txt", "--pp1", "0,0", "--method", "sturm"],
-    ["focal", "--fundamental", "F.txt", "--pp1", "0,0", "--shared", "--method", "bougnoux"],
-    ["focal", "--fundamental", "bad.txt", "--pp1", "0,0"],
+    ["focal", "--fundamental", "F.txt", "--principal-point1", "1;2"],
+    ["focal", "--fundamental", "F.txt", "--principal-point1", "0,0", "--method", "sturm"],
+    ["focal", "--fundamental", "F.txt", "--principal-point1", "0,0", "--shared-focal",
+     "--method", "bougnoux"],
+    ["focal", "--fundamental", "bad.txt", "--principal-point1", "0,0"],
 ])
 def test_bad_input_exits_2(argv, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)

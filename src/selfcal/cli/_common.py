@@ -1,25 +1,52 @@
-"""What every subcommand shares: exit codes, JSON output, reading matrices and points."""
+"""What every subcommand shares: exit codes, JSON output, argument types, output checks."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from ..datasets.io import check_output_path, load_matches, load_matrices, write_text_atomic
 from ..errors import InputError
 from ..results import to_jsonable
+
+__all__ = [
+    "EXIT_CODES_HELP",
+    "EXIT_FAILED",
+    "EXIT_INPUT",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "check_outputs",
+    "emit_json",
+    "load_matches",
+    "load_matrices",
+    "parse_xy",
+    "plain_text",
+    "require_extra",
+    "to_json",
+    "warn",
+    "xy_argument",
+]
 
 #: Exit codes (documented in ``selfcal --help``).
 EXIT_OK = 0
 EXIT_INPUT = 2
 EXIT_FAILED = 3
+#: Ctrl-C: 128 + SIGINT, the shell convention.
+EXIT_INTERRUPTED = 130
+#: stdout closed by the reader (``| head``): 128 + SIGPIPE, the shell convention.
+EXIT_BROKEN_PIPE = 141
 
-EXIT_CODES_HELP = ("exit codes: 0 ok, 2 bad input (unreadable file, wrong shape, bad option), "
-                   "3 estimation ran and failed (degenerate configuration, ...)")
+EXIT_CODES_HELP = ("exit codes: 0 ok, 2 bad input (unreadable file, wrong shape, bad option, "
+                   "missing optional dependency), 3 estimation ran and failed (degenerate "
+                   "configuration, ...), 130 interrupted")
+
+#: Optional dependency (import name) -> the extra that installs it.
+EXTRAS = {"cv2": "images", "PIL": "images", "tqdm": "images", "matplotlib": "plot"}
 
 
 def to_json(obj: Any) -> str:
@@ -30,19 +57,22 @@ def to_json(obj: Any) -> str:
 
 
 def emit_json(obj: Any, path: str | None = "-") -> None:
+    """Print JSON to stdout (``path`` None or ``"-"``) or write it atomically to ``path``."""
     text = to_json(obj)
     if path in (None, "-"):
         sys.stdout.write(text + "\n")
     else:
-        Path(path).write_text(text + "\n")
+        write_text_atomic(Path(path), text + "\n")
 
 
 def parse_xy(text: str, name: str) -> tuple[float, float]:
-    """``"X,Y"`` -> (X, Y)."""
+    """``"X,Y"`` -> (X, Y), finite numbers."""
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
         raise InputError(f"{name}: expected 'X,Y', got {text!r}") from None
+    if not (abs(x) < float("inf") and abs(y) < float("inf")):
+        raise InputError(f"{name}: expected finite numbers 'X,Y', got {text!r}")
     return x, y
 
 
@@ -58,38 +88,55 @@ def xy_argument(name: str):
     return convert
 
 
-def load_table(path: str, name: str) -> np.ndarray:
-    """A whitespace/comma separated numeric table (``#`` comments), as a 2-D float array."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{name}: no such file {path!r}")
+def check_outputs(args: argparse.Namespace, options: dict[str, str]) -> None:
+    """Check every output path given (``options``: attribute -> flag) before any work.
+
+    ``-`` (stdout) is always fine. Raises :class:`InputError` naming the flag; two flags
+    naming one file are refused too.
+    """
+    seen: dict[Path, str] = {}
+    for attr, flag in options.items():
+        value = getattr(args, attr, None)
+        if value is None or value == "-":
+            continue
+        path = check_output_path(value, flag)
+        key = path.resolve()
+        if key in seen:
+            raise InputError(f"{flag}: {value!r} is also the file of {seen[key]}")
+        seen[key] = flag
+
+
+def require_extra(module: str, purpose: str) -> None:
+    """Refuse up front (exit 2) when an optional dependency is missing, naming its extra."""
     try:
-        text = p.read_text().replace(",", " ")
-        rows = [line.split("#")[0].split() for line in text.splitlines()]
-        rows = [r for r in rows if r]
-        arr = np.array([[float(v) for v in r] for r in rows], dtype=np.float64)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{name}: could not read numbers from {path!r} ({exc})") from None
-    if arr.ndim != 2 or arr.size == 0:
-        raise InputError(f"{name}: expected rows of equal length in {path!r}")
-    return arr
+        importlib.import_module(module)
+    except ImportError:
+        raise InputError(f"{purpose} needs {module_label(module)}: "
+                         f"pip install \"selfcal[{EXTRAS.get(module, 'all')}]\"") from None
 
 
-def load_matrices(path: str, name: str) -> np.ndarray:
-    """3x3 matrices from a file: either one matrix per 3 lines of 3 numbers, or one matrix per
-    line of 9 numbers in row-major order. Returns (N, 3, 3)."""
-    arr = load_table(path, name)
-    if arr.shape[1] == 9:
-        return arr.reshape(-1, 3, 3)
-    if arr.shape[1] == 3 and arr.shape[0] % 3 == 0:
-        return arr.reshape(-1, 3, 3)
-    raise InputError(f"{name}: expected lines of 9 numbers or blocks of 3 lines of 3 numbers "
-                     f"in {path!r}, got a table of shape {arr.shape}")
+def module_label(module: str) -> str:
+    return {"cv2": "OpenCV", "PIL": "Pillow"}.get(module, module)
 
 
-def load_matches(path: str, name: str = "matches") -> tuple[np.ndarray, np.ndarray]:
-    """Matches ``x1 y1 x2 y2`` per line -> (x1, x2) as (N, 2) arrays."""
-    arr = load_table(path, name)
-    if arr.shape[1] != 4:
-        raise InputError(f"{name}: expected 4 numbers per line (x1 y1 x2 y2), got {arr.shape[1]}")
-    return arr[:, :2], arr[:, 2:]
+def warn(command: str, text: str) -> None:
+    """One warning line on stderr."""
+    print(f"selfcal {command}: warning: {text}", file=sys.stderr)
+
+
+_ROLE = re.compile(r":[a-z]+(?::[a-z]+)?:`(~?)([^`<]*?)(?:\s*<[^>]*>)?`")
+
+
+def plain_text(text: str | None) -> str | None:
+    """Docstring text for ``--help``: reST roles and literals as plain words.
+
+    ``:func:`~selfcal.pipeline.calibrate_images``` -> ``calibrate_images``, ````x```` -> ``x``.
+    """
+    if not text:
+        return text
+
+    def role(m: re.Match[str]) -> str:
+        target = m.group(2).strip()
+        return target.rsplit(".", 1)[-1] if m.group(1) else target
+
+    return _ROLE.sub(role, text).replace("``", "")

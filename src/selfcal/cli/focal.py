@@ -1,18 +1,20 @@
 """``selfcal focal``: focal lengths from one fundamental matrix (Newsam et al. 1996), or from
 matches through a robustly estimated F.
 
-    selfcal focal --fundamental F.txt --pp1 X,Y --pp2 X,Y [--shared] [--method M] [--json]
-    selfcal focal --matches M.txt [--pp1 X,Y] [--pp2 X,Y] [--shared] [--json]
+    selfcal focal --fundamental F.txt --principal-point1 X,Y [--principal-point2 X,Y]
+                  [--shared-focal] [--method M] [--json]
+    selfcal focal --matches M.txt [--principal-point1 X,Y] [--principal-point2 X,Y]
+                  [--shared-focal] [--json]
 
-Two focal lengths by default (f1: camera of x1, f2: camera of x2, ``x2^T F x1 = 0``);
-``--shared`` for one camera with one focal length. Methods: newsam (default) or bougnoux for
+Two focal lengths by default (f1: camera of x1, f2: camera of x2, x2^T F x1 = 0);
+--shared-focal for one camera with one focal length. Methods: newsam (default) or bougnoux for
 two focal lengths, newsam or sturm for a shared one. A degenerate configuration (coplanar
 optical axes, pure translation, ...) or an imaginary focal length is reported with its reason
 and exit code 3, never as a number.
 
 File formats: FILE for --fundamental holds 3x3 matrices (3 lines of 3 numbers, or one line of
-9 numbers, row-major; several matrices give one result each); --matches holds ``x1 y1 x2 y2``
-per line, pixels. ``#`` starts a comment, commas may separate numbers. Principal points
+9 numbers, row-major; several matrices give one result each); --matches holds x1 y1 x2 y2
+per line, pixels. '#' starts a comment, commas may separate numbers. Principal points
 default to the image centre given by --image-size; with --matches and neither, to the centre
 of each image's bounding box of the matches (a guess, reported in the output).
 """
@@ -24,15 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from ._common import (
-    EXIT_CODES_HELP,
-    EXIT_FAILED,
-    EXIT_OK,
-    emit_json,
-    load_matches,
-    load_matrices,
-    xy_argument,
-)
+from ..datasets.io import load_matches, load_matrices
+from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_OK, emit_json, xy_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,17 +38,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--fundamental", metavar="FILE", help="fundamental matrix file")
     src.add_argument("--matches", metavar="FILE",
                      help="matches x1 y1 x2 y2; F is estimated robustly first")
-    p.add_argument("--pp1", type=xy_argument("--pp1"), metavar="X,Y",
-                   help="principal point of the camera of x1 (pixels)")
-    p.add_argument("--pp2", type=xy_argument("--pp2"), metavar="X,Y",
-                   help="principal point of the camera of x2 (default: --pp1)")
+    p.add_argument("--principal-point1", type=xy_argument("--principal-point1"),
+                   metavar="X,Y", help="principal point of the camera of x1 (pixels)")
+    p.add_argument("--principal-point2", type=xy_argument("--principal-point2"),
+                   metavar="X,Y",
+                   help="principal point of the camera of x2 (default: --principal-point1)")
     p.add_argument("--image-size", type=xy_argument("--image-size"), metavar="W,H",
                    help="image width,height: principal points default to the centre")
-    p.add_argument("--shared", action="store_true",
+    p.add_argument("--shared-focal", action="store_true",
                    help="one focal length shared by both cameras")
     p.add_argument("--method", default="newsam", choices=["newsam", "bougnoux", "sturm"],
                    help="newsam (default) or bougnoux for two focal lengths, newsam or "
-                        "sturm with --shared")
+                        "sturm with --shared-focal")
     p.add_argument("--scale", type=float, metavar="PX",
                    help="conditioning scale in pixels (default: half the image diagonal "
                         "implied by the principal points)")
@@ -73,8 +69,8 @@ def _principal_points(args: argparse.Namespace, x1: np.ndarray | None, x2: np.nd
     from ..errors import InputError
     from ..geometry import image_center
 
-    if args.pp1 is not None:
-        pp1 = args.pp1
+    if args.principal_point1 is not None:
+        pp1 = args.principal_point1
         source = "given"
     elif args.image_size is not None:
         pp1 = image_center(args.image_size)
@@ -83,11 +79,11 @@ def _principal_points(args: argparse.Namespace, x1: np.ndarray | None, x2: np.nd
         pp1 = tuple(0.5 * (x1.min(axis=0) + x1.max(axis=0)))
         source = "bounding-box centre of the matches (a guess)"
     else:
-        raise InputError("--pp1: expected the principal point (X,Y) or --image-size W,H "
-                         "with --fundamental")
-    if args.pp2 is not None:
-        pp2 = args.pp2
-    elif args.pp1 is None and args.image_size is None and x2 is not None:
+        raise InputError("--principal-point1: expected the principal point (X,Y) or "
+                         "--image-size W,H with --fundamental")
+    if args.principal_point2 is not None:
+        pp2 = args.principal_point2
+    elif args.principal_point1 is None and args.image_size is None and x2 is not None:
         pp2 = tuple(0.5 * (x2.min(axis=0) + x2.max(axis=0)))
     else:
         pp2 = pp1
@@ -121,10 +117,11 @@ def run(args: argparse.Namespace) -> int:
     from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
     from ..results import Status
 
-    allowed = ("newsam", "sturm") if args.shared else ("newsam", "bougnoux")
+    allowed = ("newsam", "sturm") if args.shared_focal else ("newsam", "bougnoux")
     if args.method not in allowed:
         raise InputError(f"--method: expected one of {', '.join(allowed)}"
-                         f"{' with --shared' if args.shared else ''}, got {args.method!r}")
+                         f"{' with --shared-focal' if args.shared_focal else ''}, got "
+                         f"{args.method!r}")
     extra: dict[str, Any] = {}
     x1 = x2 = None
     if args.fundamental:
@@ -145,12 +142,14 @@ def run(args: argparse.Namespace) -> int:
                          f"fundamental matrix: {fr.diagnostics.message}")
         F = fr.F
     pp1, pp2, source = _principal_points(args, x1, x2)
-    extra["principal_points"] = {"pp1": pp1, "pp2": pp2, "source": source}
-    kw = {"scale": args.scale, "threshold": args.threshold}
-    if args.shared:
-        result = shared_focal_from_fundamental(F, pp1, args.method, pp2=pp2, **kw)
+    extra["principal_points"] = {"principal_point1": pp1, "principal_point2": pp2,
+                                 "source": source}
+    kw = {"method": args.method, "scale": args.scale, "threshold": args.threshold}
+    if args.shared_focal:
+        result = shared_focal_from_fundamental(F, pp1, **kw) if pp2 == pp1 else \
+            shared_focal_from_fundamental(F, pp1, pp2=pp2, **kw)
     else:
-        result = focal_lengths_from_fundamental(F, pp1, pp2, args.method, **kw)
+        result = focal_lengths_from_fundamental(F, pp1, pp2, **kw)
     fconf = extra.get("fundamental", {}).get("configuration")
     if fconf == "dominant plane or pure rotation":
         # F fits but does not carry the epipolar geometry: a number would be meaningless
@@ -181,6 +180,7 @@ def _emit(args: argparse.Namespace, result: Any, extra: dict[str, Any], status: 
         print(f"message: {reason}")
     else:
         pp = extra["principal_points"]
-        print("\n".join(_summary(result, args.shared)))
-        print(f"principal points: {pp['pp1']}, {pp['pp2']} ({pp['source']})")
+        print("\n".join(_summary(result, args.shared_focal)))
+        print(f"principal points: {pp['principal_point1']}, {pp['principal_point2']} "
+              f"({pp['source']})")
     return EXIT_OK if ok else EXIT_FAILED

@@ -13,15 +13,8 @@ import argparse
 
 import numpy as np
 
-from ._common import (
-    EXIT_CODES_HELP,
-    EXIT_FAILED,
-    EXIT_OK,
-    emit_json,
-    load_matches,
-    load_matrices,
-    xy_argument,
-)
+from ..datasets.io import load_matches, load_matrices
+from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_OK, emit_json, xy_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:

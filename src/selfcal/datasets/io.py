@@ -24,7 +24,7 @@ atomically: a temporary file in the same folder, then a rename (:func:`atomic_ou
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
@@ -271,11 +271,19 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     body raises.
     """
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                               dir=target.parent if str(target.parent) else ".")
+    folder = target.parent if str(target.parent) else Path(".")
+    while True:
+        tmp = folder / f".{target.name}.{secrets.token_hex(4)}.tmp"
+        try:  # mode 0o666 less the umask, as a plain open() would give
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            break
+        except FileExistsError:
+            continue
     os.close(fd)
     try:
-        yield Path(tmp)
+        if target.is_file():  # keep the permissions of the file being replaced
+            os.chmod(tmp, target.stat().st_mode & 0o7777)
+        yield tmp
         os.replace(tmp, target)
     except BaseException:
         with suppress(OSError):

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..datasets.io import atomic_output
 from .result import ImageCalibration
 
 __all__ = ["plot_calibration"]
@@ -13,13 +14,24 @@ __all__ = ["plot_calibration"]
 
 def plot_calibration(result: ImageCalibration, path: str | Path,
                      ground_truth: float | None = None) -> Path:
-    """Write a figure of ``result`` to ``path`` (PNG; matplotlib, imported lazily).
+    """Write a figure of ``result`` to ``path`` (matplotlib, imported lazily).
 
     Left: each pair's focal length with its one-sigma bar (rejected pairs in grey at the
     bottom, labelled with their verdict), the final estimate as a band of +- 1 std, and the
-    ground truth when given. Right: matches and F-inliers per pair.
+    ground truth when given. Right: matches and F-inliers per pair. The format follows the
+    file's extension (PNG when it has none matplotlib knows); the file is written
+    atomically.
+
+    Raises
+    ------
+    ImportError
+        Without matplotlib (``pip install "selfcal[plot]"``).
     """
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise ImportError('plot_calibration needs matplotlib: pip install "selfcal[plot]"',
+                          name=exc.name) from None
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -61,6 +73,12 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
     ax2.legend(fontsize=8)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    fmt = out.suffix.lstrip(".").lower()
+    if fmt not in fig.canvas.get_supported_filetypes():
+        fmt = "png"
+    try:
+        with atomic_output(out) as tmp:
+            fig.savefig(tmp, dpi=110, format=fmt)
+    finally:
+        plt.close(fig)
     return out

@@ -5,10 +5,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..datasets.io import colmap_camera_arguments, write_colmap_cameras, write_opencv_camera
+from ..errors import InputError
 from ..results import Diagnostics, ResultBase, Status, to_jsonable
 from .pairs import PairReport
 
@@ -112,6 +115,53 @@ class ImageCalibration(ResultBase):
         d = {k: to_jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
         d["pairs"] = [p.as_dict() for p in self.pairs]
         return d
+
+    @property
+    def camera_matrices(self) -> tuple[np.ndarray, ...]:
+        """The K of every image (varying focal), else the one K; empty on failure."""
+        if self.Ks is not None:
+            return tuple(self.Ks)
+        return () if self.K is None else (self.K,)
+
+    def _require_ok(self, what: str) -> None:
+        if not self:
+            raise InputError(f"{what}: calibration failed ({self.status}): nothing to write")
+
+    def write_colmap(self, path: str | Path) -> Path:
+        """Write COLMAP's ``cameras.txt`` (atomically): one camera, or one per image with a
+        varying focal length; the principal point in COLMAP's convention (+0.5 px, see
+        :func:`selfcal.datasets.colmap_camera`).
+
+        Raises
+        ------
+        InputError
+            If the calibration failed (no K to write).
+        """
+        self._require_ok("COLMAP cameras")
+        return write_colmap_cameras(path, np.array(self.camera_matrices), self.image_size,
+                                    pixel_centers=True)
+
+    def write_opencv(self, path: str | Path) -> Path:
+        """Write an OpenCV FileStorage YAML (atomically): ``camera_matrix`` (K, or the first
+        image's K with a varying focal length, then all of them as ``camera_matrices``),
+        ``distortion_coefficients`` (zeros), ``image_width``, ``image_height``.
+
+        Raises
+        ------
+        InputError
+            If the calibration failed (no K to write).
+        """
+        self._require_ok("OpenCV camera")
+        assert self.K is not None
+        return write_opencv_camera(path, self.K, self.image_size, per_image=self.Ks)
+
+    def colmap_arguments(self) -> str | None:
+        """COLMAP ``feature_extractor`` options for this camera (``--ImageReader.camera_model
+        SIMPLE_PINHOLE --ImageReader.camera_params f,cx,cy``, COLMAP's pixel convention), or
+        None on failure or with a focal length per image."""
+        if not self or self.K is None or self.Ks is not None:
+            return None
+        return colmap_camera_arguments(self.K, pixel_centers=True)
 
     def summary(self, ground_truth: np.ndarray | None = None) -> str:
         """A readable multi-line summary (what ``selfcal calibrate`` prints).
