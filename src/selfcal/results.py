@@ -18,6 +18,9 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "BatchFloat",
+    "BatchStatus",
+    "BatchText",
     "Calibration",
     "Candidate",
     "Diagnostics",
@@ -53,6 +56,14 @@ class Status(str, Enum):
 
     def __str__(self) -> str:  # print as "OK", not "Status.OK"
         return self.value
+
+
+#: A number, or inside a batch result an (N,) array of numbers (NaN where ``ok[i]`` is False).
+BatchFloat = float | np.ndarray
+#: One status, or inside a batch result an (N,) object array of :class:`Status`.
+BatchStatus = Status | np.ndarray
+#: One sentence, or inside a batch result an (N,) object array of them.
+BatchText = str | np.ndarray
 
 
 class MotionClass(str, Enum):
@@ -113,11 +124,11 @@ class Diagnostics:
         documented by the function that returns it.
     """
 
-    message: Any = ""
-    configuration: Any = None
+    message: BatchText = ""
+    configuration: BatchText | None = None
     singular_values: np.ndarray | None = None
-    condition_number: Any = None
-    residual: Any = None
+    condition_number: BatchFloat | None = None
+    residual: BatchFloat | None = None
     scores: Mapping[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
@@ -130,10 +141,11 @@ class Diagnostics:
 class ResultBase:
     """Mixin: truthy iff every status is OK."""
 
-    status: Any
+    status: BatchStatus
 
     @property
-    def ok(self) -> Any:
+    def ok(self) -> bool | np.ndarray:
+        """Whether the status is OK (an (N,) bool array inside a batch result)."""
         s = self.status
         if isinstance(s, np.ndarray):
             return s == Status.OK
@@ -192,14 +204,14 @@ class FocalResult(ResultBase):
     computes them (maximum-likelihood refinement), else None.
     """
 
-    f1: Any
-    f2: Any
-    status: Any
+    f1: BatchFloat | None
+    f2: BatchFloat | None
+    status: BatchStatus
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
-    f: Any = None
-    f1_std: Any = None
-    f2_std: Any = None
-    f_std: Any = None
+    f: BatchFloat | None = None
+    f1_std: BatchFloat | None = None
+    f2_std: BatchFloat | None = None
+    f_std: BatchFloat | None = None
     inliers: np.ndarray | None = None
     F: np.ndarray | None = None
     method: str = ""

@@ -42,21 +42,12 @@ def _number(low: float, high: float = float("inf"), *, open_low: bool = False):
     return convert
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative seed, got {value}")
-    return value
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="simulate two views and self-calibrate them",
                        description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed, non-negative (default 0)")
     p.add_argument("--focal", type=_number(0.0, open_low=True), default=1000.0,
                    help="true focal length, px (default 1000)")
     p.add_argument("--points", type=_count, default=200,
@@ -92,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
                     "fundamental": fit.F, "inliers": fit.num_inliers,
                     "diagnostics": fit.diagnostics}
     if fit:
+        assert fit.F is not None and fit.inliers is not None
         found = fit.inliers
         report["inlier_recall"] = float((found & truth).sum() / truth.sum())
         report["inlier_precision"] = float((found & truth).sum() / max(found.sum(), 1))
@@ -108,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"simulated: f = {args.focal:g} px, {args.points} points, "
               f"{args.noise:g} px noise, {args.outliers:.0%} outliers, image {size[0]}x{size[1]}")
         print(f"fundamental matrix: {fit.status} ({fit.diagnostics.message})")
-        if fit:
+        if fit and fit.F is not None:
             print(f"  inliers found {fit.num_inliers} of {len(x1)} (true {truth.sum()}); "
                   f"recall {report['inlier_recall']:.3f}, "
                   f"precision {report['inlier_precision']:.3f}")

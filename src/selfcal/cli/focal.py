@@ -140,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         if not fr:
             return _emit(args, None, extra, fr.status,
                          f"fundamental matrix: {fr.diagnostics.message}")
+        assert fr.F is not None
         F = fr.F
     pp1, pp2, source = _principal_points(args, x1, x2)
     extra["principal_points"] = {"principal_point1": pp1, "principal_point2": pp2,

@@ -28,6 +28,7 @@ import secrets
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -201,7 +202,7 @@ def save_matches(path: str | Path, x1: np.ndarray, x2: np.ndarray) -> Path:
     return write_text_atomic(path, header + body)
 
 
-def opencv_points(x: object) -> object:
+def opencv_points(x: Any) -> Any:
     """OpenCV's ``(N, 1, 2)`` point layout as ``(N, 2)``; anything else unchanged."""
     shape = np.shape(x)
     if len(shape) == 3 and shape[1] == 1:
@@ -318,9 +319,9 @@ def check_output_path(path: str | Path, what: str) -> Path:
     return p
 
 
-def _intrinsics(K: object, what: str = "K") -> np.ndarray:
+def _intrinsics(matrix: object, what: str = "K") -> np.ndarray:
     """A finite pinhole K with K22 != 0, scaled to K22 = 1, positive focal lengths."""
-    K = as_matrix(K, what)
+    K = as_matrix(matrix, what)
     if not abs(K[2, 2]) > 0:
         raise InputError(f"{what}: expected K[2, 2] != 0, got {K[2, 2]!r}")
     K = K / K[2, 2]
