@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -266,3 +267,222 @@ def test_sceaux(shared_data):
     s = load_sceaux(shared_data)
     assert len(s.images) == 11 and s.image_size == (2832, 2128)
     assert s.focal == pytest.approx(2905.88)
+
+
+# ------------------------------------------------------------- one table parser, writers
+def test_parse_table_names_the_bad_line():
+    from selfcal.datasets.io import parse_table
+
+    np.testing.assert_array_equal(parse_table("# c\n1, 2 3  # x\n\n4 5 6\n"),
+                                  [[1, 2, 3], [4, 5, 6]])
+    for text, line, words in [("1 2 3\n4 5\n", 2, "expected 3 numbers like the lines"),
+                              ("1 2 3\n\n4 x 6\n", 3, "expected numbers, got 'x'"),
+                              ("1 2 3\n4 nan 6\n", 2, "expected finite numbers, got 'nan'"),
+                              ("1 2 -inf\n", 1, "'-inf'")]:
+        with pytest.raises(InputError, match=f"line {line}.*{re.escape(words)}"):
+            parse_table(text, "t", "f.txt")
+    with pytest.raises(InputError, match="line 1 of 'f.txt': expected 4 numbers, got 3"):
+        parse_table("1 2 3\n", "t", "f.txt", columns=4)
+    with pytest.raises(InputError, match="no numbers"):
+        parse_table("# only a comment\n")
+
+
+def test_load_matches_refuses_nan_and_inf_text(tmp_path):
+    p = tmp_path / "m.txt"
+    for bad in ("nan", "inf", "NaN", "-Infinity"):
+        p.write_text(f"1 2 3 4\n5 6 {bad} 8\n")
+        with pytest.raises(InputError, match="line 2.*finite"):
+            load_matches(p)
+
+
+def test_load_matches_refuses_a_binary_file(tmp_path):
+    p = tmp_path / "m.txt"
+    p.write_bytes(b"\xff\xfe\x00\x81 binary")
+    with pytest.raises(InputError, match="not a text file"):
+        load_matches(p)
+
+
+def test_load_matrices_layouts(tmp_path):
+    from selfcal.datasets import load_matrices
+
+    F = np.arange(18.0).reshape(2, 3, 3)
+    p = tmp_path / "F.txt"
+    p.write_text("\n".join(" ".join(map(str, m.ravel())) for m in F))
+    np.testing.assert_array_equal(load_matrices(p), F)
+    p.write_text("\n".join(" ".join(map(str, row)) for row in F.reshape(6, 3)))
+    np.testing.assert_array_equal(load_matrices(p), F)
+    p.write_text("1 2 3\n4 5 6\n")
+    with pytest.raises(InputError, match="2 lines of 3"):
+        load_matrices(p)
+    p.write_text("1 2 3 4\n")
+    with pytest.raises(InputError, match="line 1.*expected 3 or 9 numbers"):
+        load_matrices(p)
+
+
+def test_save_matches_takes_opencv_layout(tmp_path, rng):
+    x1 = rng.uniform(0, 640, (12, 1, 2))  # what cv2.goodFeaturesToTrack & co. return
+    x2 = rng.uniform(0, 640, (12, 1, 2))
+    a, b = load_matches(save_matches(tmp_path / "m.txt", x1, x2))
+    np.testing.assert_allclose(a, x1[:, 0], atol=1e-6)
+    np.testing.assert_allclose(b, x2[:, 0], atol=1e-6)
+
+
+@pytest.mark.parametrize("K, words", [
+    ([[500.0, 0, 320], [0, 500, 240], [0, 0, 0]], "K\\[2, 2\\] != 0"),
+    ([[np.inf, 0, 320], [0, 500, 240], [0, 0, 1]], "finite"),
+    ([[np.nan, 0, 320], [0, 500, 240], [0, 0, 1]], "finite"),
+    ([[-500.0, 0, 320], [0, 500, 240], [0, 0, 1]], "positive focal"),
+    ([[500.0, 0, 320], [0, 0, 240], [0, 0, 1]], "positive focal"),
+    ([[500.0, 0, 320], [3, 500, 240], [0, 0, 1]], "upper-triangular"),
+])
+def test_camera_writers_refuse_an_invalid_k(tmp_path, K, words):
+    from selfcal.datasets import write_opencv_camera
+
+    for write in (write_colmap_cameras, write_opencv_camera):
+        out = tmp_path / "camera"
+        with pytest.raises(InputError, match=words):
+            write(out, np.array(K), (640, 480))
+        assert list(tmp_path.iterdir()) == []  # nothing written, no temporary file left
+
+
+def test_camera_writers_refuse_a_bad_image_size(tmp_path):
+    K = np.array([[500.0, 0, 320], [0, 500, 240], [0, 0, 1]])
+    for size in [(0, 480), (640.5, 480), (np.nan, 480), (640,)]:
+        with pytest.raises(InputError, match="image_size"):
+            write_colmap_cameras(tmp_path / "c.txt", K, size)
+
+
+def test_write_colmap_cameras_one_per_k_and_colmap_pixel_centres(tmp_path):
+    from selfcal.datasets import colmap_camera_arguments
+
+    Ks = np.array([[[f, 0, 320], [0, f, 240], [0, 0, 1]] for f in (500.0, 520.0)])
+    text = write_colmap_cameras(tmp_path / "c.txt", Ks, (640, 480), camera_id=7,
+                                pixel_centers=True).read_text()
+    rows = [ln.split() for ln in text.splitlines() if not ln.startswith("#")]
+    assert "# Number of cameras: 2" in text
+    assert [r[:4] for r in rows] == [["7", "SIMPLE_PINHOLE", "640", "480"],
+                                     ["8", "SIMPLE_PINHOLE", "640", "480"]]
+    assert [float(v) for v in rows[1][4:]] == [520.0, 320.5, 240.5]
+    assert colmap_camera_arguments(Ks[0]) == ("--ImageReader.camera_model SIMPLE_PINHOLE "
+                                              "--ImageReader.camera_params 500,320.5,240.5")
+    Ks[0, 1, 1] = 510.0
+    assert colmap_camera_arguments(Ks[0], pixel_centers=False) == (
+        "--ImageReader.camera_model PINHOLE --ImageReader.camera_params 500,510,320,240")
+
+
+def test_write_opencv_camera_reads_back(tmp_path):
+    cv2 = pytest.importorskip("cv2")
+    from selfcal.datasets import write_opencv_camera
+
+    K = np.array([[565.123456789, 0, 255.5], [0, 565.123456789, 191.5], [0, 0, 1]])
+    Ks = [K, K * [[1.1], [1.1], [1]]]
+    path = write_opencv_camera(tmp_path / "camera.yml", 2 * K, (512, 384), per_image=Ks)
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    try:
+        np.testing.assert_array_equal(fs.getNode("camera_matrix").mat(), K)  # K22 = 1
+        np.testing.assert_array_equal(fs.getNode("distortion_coefficients").mat(),
+                                      np.zeros((1, 5)))
+        assert fs.getNode("image_width").real() == 512
+        assert fs.getNode("image_height").real() == 384
+        np.testing.assert_allclose(fs.getNode("camera_matrices").mat(), np.vstack(Ks))
+    finally:
+        fs.release()
+
+
+def test_atomic_output_keeps_the_old_file_when_writing_fails(tmp_path):
+    from selfcal.datasets import atomic_output, write_text_atomic
+
+    target = write_text_atomic(tmp_path / "out.txt", "old\n")
+    with pytest.raises(RuntimeError), atomic_output(target) as tmp:
+        tmp.write_text("half of the new")
+        raise RuntimeError("interrupted")
+    assert target.read_text() == "old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+    target.chmod(0o640)
+    write_text_atomic(target, "new\n")  # the replaced file keeps its permissions
+    assert target.read_text() == "new\n" and (target.stat().st_mode & 0o777) == 0o640
+
+
+def test_check_output_path(tmp_path):
+    from selfcal.datasets import check_output_path
+
+    assert check_output_path(tmp_path / "x.txt", "--out") == tmp_path / "x.txt"
+    with pytest.raises(InputError, match="--out: no such folder"):
+        check_output_path(tmp_path / "missing" / "x.txt", "--out")
+    with pytest.raises(InputError, match="--out: .* is a folder"):
+        check_output_path(tmp_path, "--out")
+
+
+# ------------------------------------------------------------ malformed data-set files
+@pytest.fixture
+def merton_copy(shared_data, tmp_path):
+    """A writable copy of the Merton folder (images linked, text files copied)."""
+    import shutil
+
+    src = shared_data / "oxford-merton-college-1"
+    dst = tmp_path / "oxford-merton-college-1"
+    shutil.copytree(src, dst, symlinks=True, ignore=shutil.ignore_patterns("images"))
+    (dst / "images").symlink_to(src / "images")
+    return dst
+
+
+@pytest.mark.parametrize("index, words", [("-5", "out of range"), ("99999", "out of range"),
+                                          ("x", "corner index or '\\*'"),
+                                          ("1.5", "corner index")])
+def test_merton_rejects_bad_track_indices(merton_copy, index, words):
+    tracks = merton_copy / "2D" / "nview-corners"
+    lines = tracks.read_text().splitlines()
+    lines[4] = f"{index} * 0"
+    tracks.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=f"line 5 .*{words}"):
+        load_merton(merton_copy.parent)
+
+
+@pytest.mark.parametrize("name, content", [
+    ("2D/nview-corners", b"\xff\xfe\x00binary"),
+    ("2D/001.corners", b"1 2\n3\n"),
+    ("2D/002.P", b"1 2 3 4\n5 6 7 8\n"),
+    ("3D/p3d", b"1 2 3\n"),
+])
+def test_merton_malformed_files_are_input_errors(merton_copy, name, content):
+    (merton_copy / name).write_bytes(content)
+    with pytest.raises(InputError):
+        load_merton(merton_copy.parent)
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04 truncated", b"not an npz at all"])
+def test_motorcycle_malformed_disparity_is_an_input_error(shared_data, tmp_path, content):
+    src = shared_data / "skimage-middlebury2014-motorcycle"
+    dst = tmp_path / src.name
+    dst.mkdir()
+    for p in src.iterdir():
+        (dst / p.name).symlink_to(p)
+    (dst / "motorcycle_disp.npz").unlink()
+    (dst / "motorcycle_disp.npz").write_bytes(content)
+    with pytest.raises(InputError, match="motorcycle disparity"):
+        load_motorcycle(tmp_path)
+    np.savez(dst / "other.npz", other=np.zeros(3))  # an npz without arr_0: KeyError inside
+    (dst / "motorcycle_disp.npz").unlink()
+    (dst / "other.npz").rename(dst / "motorcycle_disp.npz")
+    with pytest.raises(InputError, match="motorcycle disparity"):
+        load_motorcycle(tmp_path)
+
+
+def test_temple_malformed_parameters_are_input_errors(shared_data, tmp_path):
+    src = shared_data / "middlebury-templeSparseRing"
+    dst = tmp_path / src.name
+    dst.mkdir()
+    for p in src.iterdir():
+        (dst / p.name).symlink_to(p)
+    par = dst / "templeSR_par.txt"
+    text = (src / "templeSR_par.txt").read_text().splitlines()
+    for bad in ["", "x\n", "\n".join(text[:3]), "\n".join([text[0], text[1] + " 7"] + text[2:]),
+                "\n".join([text[0], text[1].replace(text[1].split()[3], "nan")] + text[2:])]:
+        par.unlink()
+        par.write_text(bad)
+        with pytest.raises(InputError, match="temple parameters"):
+            load_temple_ring(tmp_path)
+    par.unlink()
+    par.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(InputError, match="not a text file"):
+        load_temple_ring(tmp_path)

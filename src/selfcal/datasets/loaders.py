@@ -13,6 +13,7 @@ attribution; only the Merton and Middlebury sets may be redistributed.
 from __future__ import annotations
 
 import os
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -412,8 +413,8 @@ def load_motorcycle(root: str | Path | None = None) -> StereoPair:
     try:
         with np.load(npz, allow_pickle=False) as data:
             disp = np.asarray(data["arr_0"], dtype=np.float64)
-    except (OSError, ValueError, KeyError, EOFError, TypeError, AttributeError) as exc:
-        # not an .npz, truncated, no arr_0, or not numbers
+    except (OSError, ValueError, KeyError, EOFError, TypeError, AttributeError,
+            zipfile.BadZipFile) as exc:  # not an .npz, truncated, no arr_0, not numbers
         raise InputError(f"motorcycle disparity: could not read {str(npz)!r} "
                          f"({type(exc).__name__}: {exc})") from None
     if disp.ndim != 2:
