@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import selfcal
+from selfcal import Status
 
 SRC = str(Path(selfcal.__file__).resolve().parents[1])
 TIMEOUT = 300
@@ -318,3 +319,50 @@ def test_demo_ends_with_the_focal_length():
     assert m, r.stdout
     f, s = float(m.group(1)), float(m.group(2))
     assert 0 < s < 0.1 * f and abs(f - 1000.0) < 4 * s  # the truth is 1000 px
+
+
+# ------------------------------------------------- the library pieces behind the command
+def test_natural_order_of_a_folder(tmp_path):
+    from selfcal.pipeline.inputs import folder_images, natural_key
+
+    for name in ("img10.JPG", "img2.jpg", "img1.png", ".hidden.jpg", "notes.txt", "IMG3.tif"):
+        (tmp_path / name).write_bytes(b"")
+    (tmp_path / "sub.jpg").mkdir()
+    assert [p.name for p in folder_images(tmp_path)] == ["img1.png", "img2.jpg", "IMG3.tif",
+                                                         "img10.JPG"]
+    assert sorted(["a10b2", "a9b10", "a10b10"], key=natural_key) == ["a9b10", "a10b2",
+                                                                     "a10b10"]
+
+
+def test_image_calibration_exports(tmp_path):
+    from selfcal.pipeline import ImageCalibration
+
+    K = np.array([[565.0, 0.0, 255.5], [0.0, 565.0, 191.5], [0.0, 0.0, 1.0]])
+    ok = ImageCalibration(Status.OK, K, 565.0, 10.0, (255.5, 191.5), "ok",
+                          image_size=(512, 384))
+    assert ok.colmap_arguments() == ("--ImageReader.camera_model SIMPLE_PINHOLE "
+                                     "--ImageReader.camera_params 565,256,192")
+    row = ok.write_colmap(tmp_path / "c.txt").read_text().splitlines()[-1]
+    assert row == "1 SIMPLE_PINHOLE 512 384 565.000000 256.000000 192.000000"
+    Ks = (K, K * [[1.1], [1.1], [1.0]])
+    zoom = ImageCalibration(Status.OK, K, 565.0, 10.0, (255.5, 191.5), "ok",
+                            image_size=(512, 384), Ks=Ks)
+    assert zoom.colmap_arguments() is None  # one camera per image: no single camera
+    rows = zoom.write_colmap(tmp_path / "z.txt").read_text().splitlines()[-2:]
+    assert [r.split()[:5] for r in rows] == [["1", "SIMPLE_PINHOLE", "512", "384", "565.000000"],
+                                            ["2", "SIMPLE_PINHOLE", "512", "384", "621.500000"]]
+    failed = ImageCalibration(Status.DEGENERATE, None, None, None, (255.5, 191.5), "no",
+                              image_size=(512, 384))
+    assert failed.colmap_arguments() is None
+    for write in (failed.write_colmap, failed.write_opencv):
+        with pytest.raises(selfcal.InputError, match="calibration failed"):
+            write(tmp_path / "f.txt")
+    assert not (tmp_path / "f.txt").exists()
+
+
+def test_help_text_without_rest_markup():
+    from selfcal.cli._common import plain_text
+
+    assert plain_text("see :func:`~selfcal.pipeline.calibrate_images`, :mod:`selfcal.focal`, "
+                      ":func:`the solver <selfcal.focal.newsam>` and ``x1 y1``") == (
+        "see calibrate_images, selfcal.focal, the solver and x1 y1")

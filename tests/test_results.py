@@ -106,3 +106,27 @@ def test_negative_seed_is_bad_input():
         as_rng(-1)
     with pytest.raises(InputError, match="rng"):
         as_rng(True)
+
+
+def test_result_fields_are_typed_not_any():
+    """A type checker sees what a field holds: no field of a result is annotated Any."""
+    import dataclasses
+    import typing
+
+    from selfcal import results
+    from selfcal.pipeline import ImageCalibration
+
+    classes = [results.Diagnostics, results.FundamentalResult, results.HomographyResult,
+               results.FocalResult, results.Candidate, results.Calibration,
+               results.MotionResult, ImageCalibration]
+    for cls in classes:
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            assert hints[f.name] is not typing.Any, f"{cls.__name__}.{f.name}"
+    hints = typing.get_type_hints(FocalResult)
+    assert hints["f1"] == float | np.ndarray | None
+    assert hints["status"] == Status | np.ndarray
+    # what a batch result holds matches its annotation
+    batch = FocalResult(np.array([1.0, np.nan]), np.array([2.0, np.nan]),
+                        np.array([Status.OK, Status.DEGENERATE], dtype=object))
+    assert isinstance(batch.f1, np.ndarray) and isinstance(batch.status, np.ndarray)
