@@ -45,6 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _plain_help(sub: argparse._SubParsersAction) -> None:
     """Subcommand descriptions come from docstrings: show them without reST markup."""
+    for choice in sub._choices_actions:
+        choice.help = plain_text(choice.help)
     for p in sub.choices.values():
         p.description = plain_text(p.description)
         p.epilog = plain_text(p.epilog)
