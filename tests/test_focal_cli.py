@@ -149,3 +149,16 @@ def test_bad_input_exits_2(argv, tmp_path, monkeypatch, capsys):
     except SystemExit as exc:  # argparse errors
         code = exc.code
     assert code == 2
+
+
+def test_shared_focal_with_two_principal_points(tmp_path, capsys, rng):
+    pp1, pp2 = (300.0, 250.0), (340.0, 230.0)
+    K1, K2 = intrinsics(800.0, pp1), intrinsics(800.0, pp2)
+    scene = general_motion(rng, K1=K1, K2=K2, jitter_deg=25.0, n_points=50)
+    path = write_matrix(tmp_path / "F.txt", scene.fundamental(0, 1))
+    code, out = run_json(capsys, ["focal", "--fundamental", path, "--shared-focal",
+                                  "--principal-point1", "300,250",
+                                  "--principal-point2", "340,230"])
+    assert code == 0 and abs(out["f"] / 800.0 - 1) < EXACT_REL
+    assert out["principal_points"] == {"principal_point1": [300.0, 250.0],
+                                       "principal_point2": [340.0, 230.0], "source": "given"}
