@@ -217,3 +217,8 @@ def test_the_pipeline_rejects_by_value_not_by_message(rng):
     assert pair.report.rejection == PairRejection.PLANAR_SCENE
     assert pair.geometry.configuration == Configuration.PLANAR
 
+
+
+def test_no_match_at_all_is_too_few_matches():
+    g = estimate_two_view_geometry(np.zeros((0, 2)), np.zeros((0, 2)), image_size=(64, 48))
+    assert not g and g.configuration == Configuration.TOO_FEW_MATCHES

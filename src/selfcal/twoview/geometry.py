@@ -454,7 +454,7 @@ def estimate_two_view_geometry(x1: Any, x2: Any, *, image_size: tuple[float, flo
     opts = TwoViewOptions() if options is None else options
     if not isinstance(opts, TwoViewOptions):
         raise InputError(f"options: expected TwoViewOptions, got {type(opts).__name__}")
-    x1, x2 = as_point_pair(x1, x2, 1)
+    x1, x2 = as_point_pair(x1, x2, 0)  # no match at all is TOO_FEW_MATCHES, not an error
     try:
         w, h = (float(v) for v in image_size)
     except (TypeError, ValueError):
