@@ -90,9 +90,9 @@ def time_stages(images: list[np.ndarray]) -> list[dict[str, Any]]:
 def _row(name: str, truth: float | None, res: Any, expected: str, seconds: float
          ) -> dict[str, Any]:
     ok = bool(res)
-    f = res.focal if ok else None
+    f = res.f if ok else None
     err = (f - truth) / truth if ok and truth else None
-    std = res.focal_std if ok else None
+    std = res.f_std if ok else None
     return {"dataset": name, "status": str(res.status), "expected": expected,
             "f_true": truth, "f_est": f, "f_std": std,
             "rel_error_pct": None if err is None else 100 * err,
@@ -155,8 +155,8 @@ def _uzh_matches(u: Any, pp: tuple[float, float]) -> Any:
 
     class _R:  # the few fields _row reads
         status = Status.OK if rep.used else Status.DEGENERATE
-        focal = rep.f
-        focal_std = rep.f_std
+        f = rep.f
+        f_std = rep.f_std
         pairs = (rep,)
         reason = rep.message
 

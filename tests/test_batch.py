@@ -165,7 +165,7 @@ def test_append_row_terminates_a_torn_line_and_read_skips_it(tmp_path):
 
 def test_summary_counts_latest_row_per_name():
     rows = [{"name": "a", "status": "ERROR", "wall_time_s": 9.0},
-            {"name": "a", "status": "OK", "focal": 500.0, "focal_std": 10.0, "wall_time_s": 2.0},
+            {"name": "a", "status": "OK", "f": 500.0, "f_std": 10.0, "wall_time_s": 2.0},
             {"name": "b", "status": "OK", "f": 1000.0, "f_std": 40.0, "wall_time_s": 3.0},
             {"name": "other", "status": "OK", "wall_time_s": 99.0}]
     s = summarize(["a", "b", "c"], rows)
@@ -302,8 +302,8 @@ def test_shared_data_sequences(tmp_path, client, shared_data):
     by = {r["name"]: r for r in read_results(out)}
     assert set(by) == {"merton", "motorcycle", "uzh-pair"} and not s.missing
     # Merton College I: fx ~1094-1132 px (RQ of the VGG cameras)
-    assert by["merton"]["status"] == "OK" and by["merton"]["focal_prior"] == 1100.0
-    assert abs(by["merton"]["focal"] - 1110) < 0.06 * 1110
+    assert by["merton"]["status"] == "OK" and by["merton"]["prior_focal"] == 1100.0
+    assert abs(by["merton"]["f"] - 1110) < 0.06 * 1110
     assert by["motorcycle"]["status"] == "DEGENERATE"
     assert "pure translation" in by["motorcycle"]["reason"]
     assert len(by["uzh-pair"]["images"]) == 2 and by["uzh-pair"]["status"] != "ERROR"

@@ -176,7 +176,7 @@ def test_varying_focal_colmap_writes_every_camera(tmp_path):
     r = selfcal_cli("calibrate", "--varying-focal", "--colmap", str(colmap), "--json",
                     str(tmp_path / "r.json"))
     assert r.returncode == 0, r.stderr
-    focals = json.loads((tmp_path / "r.json").read_text())["focals"]
+    focals = json.loads((tmp_path / "r.json").read_text())["f_per_image"]
     rows = [ln.split() for ln in colmap.read_text().splitlines() if not ln.startswith("#")]
     assert [row[0] for row in rows] == ["1", "2", "3"]
     np.testing.assert_allclose([float(row[4]) for row in rows], focals, atol=1e-6)

@@ -39,12 +39,12 @@ def example_result():
 
 def _assert_refused_or_covered(result, f_true: float) -> None:
     if result:
-        assert result.focal_std is not None and result.focal_std > 0
-        assert abs(result.focal - f_true) <= STD_COVERAGE * result.focal_std, result.summary()
+        assert result.f_std is not None and result.f_std > 0
+        assert abs(result.f - f_true) <= STD_COVERAGE * result.f_std, result.summary()
         # a huge std would cover anything: an estimate must also be informative
-        assert result.focal_std <= MAX_RELATIVE_STD * result.focal, result.summary()
+        assert result.f_std <= MAX_RELATIVE_STD * result.f, result.summary()
     else:
-        assert result.reason and result.K is None and result.focal is None
+        assert result.reason and result.K is None and result.f is None
         assert result.status in (Status.DEGENERATE, Status.PLANAR_SCENE, Status.TOO_FEW_INLIERS)
 
 
@@ -53,20 +53,20 @@ def test_bundled_example_within_3_percent_of_ground_truth(example_result):
     r = example_result
     gt = example_ground_truth()
     assert r, r.reason
-    assert abs(r.focal - gt.focal) / gt.focal < FOCAL_TOLERANCE, r.summary(gt.K.mean(axis=0))
-    assert r.K.shape == (3, 3) and r.K[2, 2] == 1.0 and r.K[0, 0] == r.K[1, 1] == r.focal
+    assert abs(r.f - gt.focal) / gt.focal < FOCAL_TOLERANCE, r.summary(gt.K.mean(axis=0))
+    assert r.K.shape == (3, 3) and r.K[2, 2] == 1.0 and r.K[0, 0] == r.K[1, 1] == r.f
     assert r.principal_point == (255.5, 191.5) and not r.principal_point_estimated
     assert "principal point assumed at the image centre" in r.reason
     assert len(r.pairs) == 3 and all(p.used and p.configuration == "GENERAL" for p in r.pairs)
     hfov, vfov, _ = r.field_of_view_deg
-    assert hfov == pytest.approx(np.degrees(2 * np.arctan(256 / r.focal)))
+    assert hfov == pytest.approx(np.degrees(2 * np.arctan(256 / r.f)))
     assert r.image_size == (512, 384) and len(r.images) == 3
 
 
 def test_result_as_json(example_result):
     d = example_result.as_dict()
     json.dumps(d, allow_nan=False)
-    for key in ("status", "K", "focal", "focal_std", "principal_point", "reason", "pairs"):
+    for key in (("status", "K", "f", "f_std", "principal_point", "reason", "pairs")):
         assert key in d
     assert d["status"] == "OK" and len(d["K"]) == 3
     pair = d["pairs"][0]
@@ -96,7 +96,7 @@ def test_cli_calibrate_on_the_bundled_example(tmp_path, capsys):
     assert abs(err) < FOCAL_TOLERANCE
     line = [ln for ln in colmap.read_text().splitlines() if not ln.startswith("#")][0].split()
     assert line[1] == "SIMPLE_PINHOLE" and line[2:4] == ["512", "384"]
-    assert float(line[4]) == pytest.approx(data["focal"], rel=1e-6)
+    assert float(line[4]) == pytest.approx(data["f"], rel=1e-6)
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -132,7 +132,7 @@ def test_python_api_bad_input():
 def test_exif_prior_absent_is_said_and_not_used():
     r = selfcal.calibrate_images(
         options=selfcal.CalibrationOptions(prior_focal="exif", refine=False), progress=False)
-    assert r and r.focal_prior is None
+    assert r and r.prior_focal is None
     assert any("no EXIF" in n for n in r.diagnostics.scores["notes"])
 
 
@@ -168,7 +168,7 @@ def test_a_rotating_camera_goes_to_the_rotation_method(rng):
     assert r, r.reason
     assert all(p.configuration == "PURE_ROTATION" for p in r.pairs)
     assert r.reason.startswith("pure rotation")
-    assert r.focal == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
+    assert r.f == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
 
 
 def test_a_video_of_a_rotating_camera(tmp_path, rng):
@@ -183,7 +183,7 @@ def test_a_video_of_a_rotating_camera(tmp_path, rng):
     r = selfcal.calibrate_images(path, selfcal.CalibrationOptions(max_frames=4), progress=False)
     assert r, r.reason
     assert 2 <= len(r.images) <= 4 and all("#frame" in name for name in r.images)
-    assert r.focal == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
+    assert r.f == pytest.approx(RENDER_FOCAL, rel=RENDER_TOLERANCE)
 
 
 def test_a_planar_scene_is_refused(tmp_path, rng, capsys):
@@ -240,7 +240,7 @@ def test_uzh_pair_within_3_percent_of_its_k(shared_data):
     r = selfcal.calibrate_images(u.images, selfcal.CalibrationOptions(principal_point=pp),
                                  progress=False)
     assert r, r.reason
-    assert abs(r.focal - u.focal) / u.focal < FOCAL_TOLERANCE, r.summary(u.K)
+    assert abs(r.f - u.focal) / u.focal < FOCAL_TOLERANCE, r.summary(u.K)
     # with the principal point assumed at the centre the pair is nearly degenerate: the
     # estimate moves, and its std says so
     rc = selfcal.calibrate_images(u.images, progress=False)

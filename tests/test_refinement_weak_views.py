@@ -32,4 +32,4 @@ def test_sceaux_bundle_adjustment_converges(shared_data):
     assert sc["refinement"]["status"] == "OK", sc["refinement"]["message"]
     assert abs(sc["refined_focal"] / SCEAUX_FOCAL - 1) < SCEAUX_FOCAL_TOLERANCE
     assert np.isfinite(sc["refined_std"]) and 0 < sc["refined_std"] < 0.02 * SCEAUX_FOCAL
-    assert abs(r.focal / SCEAUX_FOCAL - 1) < SCEAUX_FOCAL_TOLERANCE
+    assert abs(r.f / SCEAUX_FOCAL - 1) < SCEAUX_FOCAL_TOLERANCE

@@ -47,7 +47,7 @@ def calibration_from_row(row: Mapping[str, Any]) -> ImageCalibration | None:
     if d.get("Ks") is not None:
         d["Ks"] = tuple(np.asarray(K, dtype=np.float64) for K in d["Ks"])
     for key in ("principal_point", "principal_point_std", "image_size", "field_of_view_deg",
-                "images", "exif", "focals", "focal_stds"):
+                "images", "exif", "f_per_image", "f_std_per_image"):
         if isinstance(d.get(key), list):
             d[key] = tuple(d[key])
     if isinstance(row.get("diagnostics"), Mapping):

@@ -71,13 +71,7 @@ def append_row(path: str | Path, row: Mapping[str, Any]) -> None:
 
 
 def row_focal(row: Mapping[str, Any]) -> tuple[float | None, float | None]:
-    """``(f, f_std)`` of a row (px), ``(None, None)`` when it has none.
-
-    Reads the keys ``f``/``f_std``, or ``focal``/``focal_std`` of rows written before the
-    result fields took those names.
-    """
-    for key in ("f", "focal"):
-        if row.get(key) is not None:
-            return float(row[key]), (None if row.get(key + "_std") is None
-                                     else float(row[key + "_std"]))
-    return None, None
+    """``(f, f_std)`` of a row (px), ``(None, None)`` when it has none."""
+    if row.get("f") is None:
+        return None, None
+    return float(row["f"]), None if row.get("f_std") is None else float(row["f_std"])

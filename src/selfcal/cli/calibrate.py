@@ -134,13 +134,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         payload = result.as_dict()
         if truth is not None:
-            err = None if result.focal is None else (result.focal - truth.focal) / truth.focal
+            err = None if result.f is None else (result.f - truth.focal) / truth.focal
             payload["ground_truth"] = {"K": truth.K.mean(axis=0), "focal": truth.focal,
                                        "focal_relative_error": err,
                                        "source": "Oxford VGG Merton College I cameras"}
     # files first (each atomic), then stdout: a closed pipe cannot lose them
     notes = _write_outputs(args, result, payload, truth)
-    if args.prior_focal == "exif" and result.focal_prior is None:
+    if args.prior_focal == "exif" and result.prior_focal is None:
         exif_notes = [n for n in result.diagnostics.scores.get("notes", []) if "EXIF" in n]
         warn("calibrate", "--prior-focal exif: " + (exif_notes[0] if exif_notes else
                                                      "no EXIF focal length, no prior used"))

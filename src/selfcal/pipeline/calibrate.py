@@ -276,7 +276,7 @@ def refine_focal(tracks: Tracks, K0s: np.ndarray, options: CalibrationOptions, *
 
 
 def _fail(status: Status, reason: str, common: dict[str, Any]) -> ImageCalibration:
-    return ImageCalibration(status=status, K=None, focal=None, focal_std=None, reason=reason,
+    return ImageCalibration(status=status, K=None, f=None, f_std=None, reason=reason,
                             diagnostics=Diagnostics(message=reason,
                                                     scores=common.pop("scores", {})),
                             **common)
@@ -359,7 +359,7 @@ def calibrate_images(paths: str | Path | Sequence[str | Path | np.ndarray] | Non
 
     Notes
     -----
-    The reported ``focal_std`` is the larger of the refinement's standard deviation and the
+    The reported ``f_std`` is the larger of the refinement's standard deviation and the
     fused per-pair one, combined in quadrature with the sensitivity of f to the principal
     point when that is *assumed* at the image centre (``assumed_principal_point_std`` of the
     longer side, one sigma): a first-order covariance alone ignores that model error, which
@@ -378,7 +378,7 @@ def calibrate_images(paths: str | Path | Sequence[str | Path | np.ndarray] | Non
     --------
     >>> import selfcal
     >>> result = selfcal.calibrate_images()              # the bundled example  # doctest: +SKIP
-    >>> bool(result), round(result.focal)                                     # doctest: +SKIP
+    >>> bool(result), round(result.f)                                     # doctest: +SKIP
     (True, 565)
     >>> opts = selfcal.CalibrationOptions(prior_focal=550.0)
     >>> opts.shared_focal, opts.two_view.homography_ratio
@@ -434,7 +434,7 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
     notes = [n for n in (source_note and f"input: {source_note}", prior_note) if n]
     common: dict[str, Any] = dict(
         principal_point=pp, pairs=tuple(reports), images=tuple(v.name for v in views),
-        image_size=size, exif=exif, focal_prior=prior, focal_prior_source=prior_source,
+        image_size=size, exif=exif, prior_focal=prior, prior_focal_source=prior_source,
         timings=timings, scores={"notes": notes, "threshold": threshold})
     general = [p for p in pairs if p.used and p.geometry.has_parallax]
     rotation = [p for p in pairs
@@ -618,10 +618,10 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
     extra: dict[str, Any] = {}
     if not shared:
         extra = dict(Ks=tuple(intrinsics(float(f), pp) for f in f_views),
-                     focals=tuple(float(f) for f in f_views),
-                     focal_stds=tuple(float(v) for v in std_views))
+                     f_per_image=tuple(float(f) for f in f_views),
+                     f_std_per_image=tuple(float(v) for v in std_views))
     sc = common.pop("scores")
-    return ImageCalibration(status=Status.OK, K=K, focal=f_ref, focal_std=std_ref,
+    return ImageCalibration(status=Status.OK, K=K, f=f_ref, f_std=std_ref,
                             reason=reason, method=method_all,
                             principal_point_estimated=pp_estimated,
                             principal_point_std=pp_std,
@@ -775,7 +775,7 @@ def _calibrate_rotation(rotation: list[ImagePair], pairs: list[ImagePair],
               f"of {len(reports)} pairs ({method}); principal point "
               f"{'from the homographies' if estimate_pp else 'assumed'}")
     sc = common.pop("scores")
-    return ImageCalibration(status=Status.OK, K=K, focal=f_final, focal_std=std_final,
+    return ImageCalibration(status=Status.OK, K=K, f=f_final, f_std=std_final,
                             reason=reason, method=method,
                             field_of_view_deg=field_of_view(f_final, size),
                             num_tracks=num_tracks, rms_error=rms,

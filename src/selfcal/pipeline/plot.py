@@ -41,14 +41,14 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
     y = np.arange(len(pairs))
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 0.45 * max(len(pairs), 4) + 1.8),
                                   gridspec_kw={"width_ratios": [3, 1]}, sharey=True)
-    if result and result.focal is not None:
-        f, s = result.focal, result.focal_std or 0.0
+    if result and result.f is not None:
+        f, s = result.f, result.f_std or 0.0
         ax.axvspan(f - s, f + s, color="tab:blue", alpha=0.15, label="estimate +- 1 std")
         ax.axvline(f, color="tab:blue", lw=1.5)
     if ground_truth is not None:
         ax.axvline(ground_truth, color="tab:green", ls="--", lw=1.5, label="ground truth")
     xs = [p.f for p in pairs if p.f is not None]
-    lo = min(xs) if xs else (result.focal or 1.0)
+    lo = min(xs) if xs else (result.f or 1.0)
     for k, p in enumerate(pairs):
         if p.f is not None:
             color = "tab:blue" if p.used else "0.6"
@@ -59,9 +59,9 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
     ax.set_yticks(y, labels)
     ax.invert_yaxis()
     ax.set_xlabel("focal length (px)")
-    ax.set_title(f"{result.status}: " + (f"f = {result.focal:.1f} +- "
-                                         f"{(result.focal_std or 0):.1f} px"
-                                         if result and result.focal else "no estimate"),
+    ax.set_title(f"{result.status}: " + (f"f = {result.f:.1f} +- "
+                                         f"{(result.f_std or 0):.1f} px"
+                                         if result and result.f else "no estimate"),
                  fontsize=10)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="lower right")

@@ -30,7 +30,7 @@ def field_of_view(focal: float, image_size: tuple[int, int]) -> tuple[float, flo
 class ImageCalibration(ResultBase):
     """Intrinsics of one camera from its photos or video, with the diagnosis behind them.
 
-    Truthy exactly when ``status`` is OK. On failure ``K``, ``focal`` and ``focal_std`` are
+    Truthy exactly when ``status`` is OK. On failure ``K``, ``f`` and ``f_std`` are
     None and ``reason`` names the configuration (e.g. ``"pure translation: ..."``).
 
     Attributes
@@ -42,7 +42,7 @@ class ImageCalibration(ResultBase):
     K : (3, 3) array or None
         Intrinsics (``K[2, 2] = 1``, zero skew, ``fx = fy``). With ``shared_focal=False`` the
         K of the first image (see ``Ks``).
-    focal, focal_std : float or None
+    f, f_std : float or None
         Focal length and its one-sigma uncertainty in px (first image when varying).
     principal_point : (cx, cy)
         The principal point used (assumed or estimated, see ``principal_point_estimated``).
@@ -62,11 +62,11 @@ class ImageCalibration(ResultBase):
     field_of_view_deg : (horizontal, vertical, diagonal) or None
     exif : tuple of dicts
         What EXIF says per image (focal in mm, 35 mm equivalent, focal in px, make/model).
-    focal_prior : float or None
-        The prior focal length used (from ``prior_focal`` or EXIF), px.
-    focal_prior_source : str
+    prior_focal : float or None
+        The prior focal length used (from the ``prior_focal`` option or EXIF), px.
+    prior_focal_source : str
         Where the prior came from (``""``, ``"user"``, ``"exif"``).
-    Ks, focals, focal_stds : per-image values (varying focal), else None.
+    Ks, f_per_image, f_std_per_image : per-image values (varying focal), else None.
     num_tracks : number of multi-view tracks used by the refinement (0 if not refined).
     rms_error : reprojection RMS of the refinement in px, or None.
     timings : seconds per stage.
@@ -79,8 +79,8 @@ class ImageCalibration(ResultBase):
 
     status: Status
     K: np.ndarray | None
-    focal: float | None
-    focal_std: float | None
+    f: float | None
+    f_std: float | None
     principal_point: tuple[float, float]
     reason: str
     pairs: tuple[PairReport, ...] = ()
@@ -91,11 +91,11 @@ class ImageCalibration(ResultBase):
     image_size: tuple[int, int] = (0, 0)
     field_of_view_deg: tuple[float, float, float] | None = None
     exif: tuple[Mapping[str, Any], ...] = ()
-    focal_prior: float | None = None
-    focal_prior_source: str = ""
+    prior_focal: float | None = None
+    prior_focal_source: str = ""
     Ks: tuple[np.ndarray, ...] | None = None
-    focals: tuple[float, ...] | None = None
-    focal_stds: tuple[float, ...] | None = None
+    f_per_image: tuple[float, ...] | None = None
+    f_std_per_image: tuple[float, ...] | None = None
     num_tracks: int = 0
     rms_error: float | None = None
     timings: Mapping[str, float] = field(default_factory=dict)
@@ -110,7 +110,7 @@ class ImageCalibration(ResultBase):
         return [p for p in self.pairs if not p.used]
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready dict: ``status``, ``K`` (3x3 list or None), ``focal``, ``focal_std``,
+        """JSON-ready dict: ``status``, ``K`` (3x3 list or None), ``f``, ``f_std``,
         ``principal_point``, ``reason``, ``pairs`` (list of dicts) and the other fields."""
         d = {k: to_jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
         d["pairs"] = [p.as_dict() for p in self.pairs]
@@ -188,39 +188,39 @@ def format_summary(result: ImageCalibration, ground_truth: np.ndarray | None = N
     w, h = result.image_size
     lines.append(f"selfcal calibrate: {n} images of {w}x{h} px -> {result.status}")
     if result:
-        assert result.K is not None and result.focal is not None
+        assert result.K is not None and result.f is not None
         lines.append("K =")
         lines.extend(_fmt_k(result.K))
-        std = result.focal_std if result.focal_std is not None else float("nan")
-        lines.append(f"focal length: {result.focal:.1f} +- {std:.1f} px "
-                     f"({100 * std / result.focal:.1f} %)")
+        std = result.f_std if result.f_std is not None else float("nan")
+        lines.append(f"focal length: {result.f:.1f} +- {std:.1f} px "
+                     f"({100 * std / result.f:.1f} %)")
         if result.field_of_view_deg:
             hf, vf, df = result.field_of_view_deg
             lines.append(f"field of view: {hf:.1f} x {vf:.1f} deg (diagonal {df:.1f} deg)")
         cx, cy = result.principal_point
         how = "estimated" if result.principal_point_estimated else "assumed"
         lines.append(f"principal point: ({cx:.1f}, {cy:.1f}) px, {how}")
-        if result.focals is not None and result.focal_stds is not None:
-            for k, (f, s) in enumerate(zip(result.focals, result.focal_stds)):
+        if result.f_per_image is not None and result.f_std_per_image is not None:
+            for k, (f, s) in enumerate(zip(result.f_per_image, result.f_std_per_image)):
                 lines.append(f"  image {k}: f = {f:.1f} +- {s:.1f} px")
         if ground_truth is not None:
             Kt = np.asarray(ground_truth, dtype=np.float64)
             ft = 0.5 * (Kt[0, 0] + Kt[1, 1])
-            err = result.focal - ft
+            err = result.f - ft
             lines.append(f"ground truth: f = {ft:.1f} px; error {err:+.1f} px "
                          f"({100 * err / ft:+.2f} %, {abs(err) / std:.1f} std)")
     lines.append(f"reason: {result.reason}")
-    if result.focal_prior is not None:
-        src = result.focal_prior_source or "prior"
-        line = f"{src} focal: {result.focal_prior:.1f} px"
-        if result and result.focal:
-            line += f" ({100 * (result.focal_prior / result.focal - 1):+.1f} % from the estimate)"
+    if result.prior_focal is not None:
+        src = result.prior_focal_source or "prior"
+        line = f"{src} focal: {result.prior_focal:.1f} px"
+        if result and result.f:
+            line += f" ({100 * (result.prior_focal / result.f - 1):+.1f} % from the estimate)"
         lines.append(line)
     elif any(e.get("focal_px") for e in result.exif):
         fs = [e["focal_px"] for e in result.exif if e.get("focal_px")]
         line = f"EXIF focal (comparison only): {float(np.median(fs)):.1f} px"
-        if result and result.focal:
-            line += f" ({100 * (float(np.median(fs)) / result.focal - 1):+.1f} % from the estimate)"
+        if result and result.f:
+            line += f" ({100 * (float(np.median(fs)) / result.f - 1):+.1f} % from the estimate)"
         lines.append(line)
     if result.pairs:
         lines.append("pairs:")
