@@ -442,14 +442,14 @@ def test_std_grows_as_the_rotation_vanishes():
 
 def test_planar_scene_is_not_taken_for_a_rotation(rng):
     """A plane seen from two centres is homography-like, but the rotation-only model does
-    not fit it; the general model is kept, and one homography does not determine f."""
+    not fit it; one homography does not determine f, so two views of it are PLANAR_SCENE
+    (this seed was DEGENERATE after a general fit, others came back OK)."""
     scene = planar_scene(rng, n_points=100)
     cal = refine_calibration(scene.observations(0.5, rng), intrinsics(850.0, PP))
     scores = cal.diagnostics.scores
     assert scores["pair_motion"][0]["homography_like"]
-    assert scores["motion"] == "general"
     assert "does not fit" in scores["motion_selection"]
-    assert cal.status == Status.DEGENERATE
+    assert cal.status == Status.PLANAR_SCENE
 
 
 def test_two_views_do_not_determine_the_principal_point(rng):
@@ -564,3 +564,37 @@ def test_a_diverging_start_is_a_status_not_a_crash():
     cal = selfcal.refine_calibration(list(trial.observations), start, model="full")
     assert not cal and cal.status == Status.DEGENERATE
     assert "diverged" in cal.diagnostics.message
+
+
+# ------------------------------------------------- confident wrong answers (regressions)
+def test_two_views_of_a_plane_are_refused(rng):
+    """Regression: estimate_focal_lengths on a two-view planar scene at 0.5 px answered
+    f = 335 +- 18 (truth 800), and refine_calibration answered OK."""
+    from selfcal.simulation import planar_scene
+
+    scene = planar_scene(rng, n_points=200)
+    x1, x2 = scene.observations(0.5, rng)
+    res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
+    assert not res and res.status == Status.PLANAR_SCENE
+    cal = refine_calibration([x1, x2], intrinsics(700.0, PP))
+    assert not cal and cal.status == Status.PLANAR_SCENE
+
+
+def test_identical_views_do_not_determine_f(rng):
+    """Regression: identical views came back OK with f = the initial value +- 3e-6."""
+    x = general_motion(rng, n_points=100).project(0)
+    cal = refine_calibration([x, x.copy()], intrinsics(700.0, PP))
+    assert not cal and cal.status == Status.DEGENERATE
+
+
+def test_two_focal_lengths_of_an_exact_verging_head_are_not_determined():
+    """Regression: on exact verging-head matches (class (i): coplanar optical axes) the
+    two-focal closed form says DEGENERATE, and the refinement from the prior answered
+    f1 = 1513.7 +- 3e-9 (truth 2142.6): noise-free data made the covariance vanish."""
+    from selfcal.simulation import verging_stereo_head
+
+    scene = verging_stereo_head((5.0, 12.0), 0, focal=2142.6, n_points=100)
+    res = estimate_focal_lengths(scene.project(0), scene.project(1),
+                                 image_size=scene.image_size, shared_focal=False, rng=0)
+    assert not res and res.status == Status.DEGENERATE
+    assert "not determined" in res.diagnostics.message

@@ -14,6 +14,7 @@ import pytest
 
 import selfcal
 from selfcal.errors import InputError
+from selfcal.geometry import intrinsics, rotation_about
 from selfcal.results import Status
 from selfcal.simulation import (
     add_noise,
@@ -22,6 +23,7 @@ from selfcal.simulation import (
     pure_rotation,
     pure_translation,
 )
+from selfcal.simulation.scene import Scene
 from selfcal.twoview import (
     Configuration,
     TwoViewOptions,
@@ -82,8 +84,8 @@ def test_rotation_consistency_recovers_the_focal_of_a_noisy_rotation(angle, rng)
     scene = pure_rotation(("X", "Y"), angle, rng, n_points=150)
     x1, x2 = _matches(scene, rng)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
-    residual, focal, rot = rotation_consistency(g.H, tuple(scene.Ks[0][:2, 2]),
-                                                scene.image_size)
+    residual, focal, rot, _ = rotation_consistency(g.H, tuple(scene.Ks[0][:2, 2]),
+                                                   scene.image_size)
     assert residual < 0.005
     assert focal == pytest.approx(F_TRUE, rel=0.05)
     assert rot == pytest.approx(angle, abs=0.5)
@@ -109,7 +111,59 @@ def test_pure_translation_is_skew_symmetric(rng):
     x1, x2 = _matches(scene, rng)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert g.configuration == Configuration.PURE_TRANSLATION
-    assert g.scores.skew_fraction < TwoViewOptions().translation_tolerance
+    assert g.scores.translation_noise_ratio < TwoViewOptions().translation_noise_ratio
+
+
+def _forward(rng, pan_deg, num_points=100):
+    """Forward motion (the baseline along the optical axis) with a pan about the y axis."""
+    K = intrinsics(F_TRUE, (320.0, 240.0))
+    X = np.column_stack([rng.uniform(-4, 4, num_points), rng.uniform(-3, 3, num_points),
+                         rng.uniform(8, 20, num_points)])
+    R = rotation_about([0.0, 1.0, 0.0], np.radians(pan_deg))
+    return Scene(X, (K, K), (np.eye(3), R), (np.zeros(3), np.array([0.0, 0.0, -1.0])),
+                 (640, 480))
+
+
+@pytest.mark.parametrize("pan", [1.0, 5.0, 10.0])
+def test_forward_motion_with_a_pan_is_general_not_pure_translation(pan, rng):
+    """Regression: F of forward motion with a 5-degree pan is nearly skew-symmetric
+    (|F + F^T| / 2|F| = 0.1 here, 0.0027 in another normalization), and a threshold on that
+    called it a pure translation although eq. (39) gives f exactly. The test is now
+    statistical: the translation model must explain the matches as well as F."""
+    scene = _forward(rng, pan)
+    x1, x2 = _matches(scene, rng, noise=1.0)
+    g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
+    assert g.configuration == Configuration.GENERAL, g.message
+    assert g.scores.translation_noise_ratio > TwoViewOptions().translation_noise_ratio
+    exact = estimate_two_view_geometry(*_matches(scene, rng, noise=0.0),
+                                       image_size=scene.image_size, rng=rng)
+    assert exact.configuration == Configuration.GENERAL
+
+
+def test_forward_motion_without_rotation_is_pure_translation(rng):
+    scene = _forward(rng, 0.0)
+    for noise in (0.0, 1.0):
+        x1, x2 = _matches(scene, rng, noise=noise)
+        g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
+        assert g.configuration == Configuration.PURE_TRANSLATION, g.message
+
+
+def test_a_rotation_about_the_optical_axis_does_not_determine_f(rng):
+    """Regression: a photo and the same photo rotated about the image centre gave 'pure
+    rotation: f = 310.7 +- 31.1' (truth ~554). Every f makes such an H a rotation."""
+    scene = pure_rotation(("Z",), 10.0, rng, n_points=150)
+    x1, x2 = _matches(scene, rng, noise=0.0)
+    pp = tuple(scene.Ks[0][:2, 2])
+    g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, principal_point=pp,
+                                   rng=rng)
+    assert g.configuration == Configuration.PURE_ROTATION
+    assert not g.scores.rotation_determines_focal
+    assert "does not determine f" in g.message
+    tilted = pure_rotation(("X", "Y"), 10.0, rng, n_points=150)
+    g = estimate_two_view_geometry(*_matches(tilted, rng, noise=0.0),
+                                   image_size=tilted.image_size,
+                                   principal_point=tuple(tilted.Ks[0][:2, 2]), rng=rng)
+    assert g.scores.rotation_determines_focal
 
 
 def test_a_tiny_rotation_is_too_little_motion(rng):
@@ -131,16 +185,16 @@ def test_too_few_matches_is_falsy_with_a_status(rng):
 def test_options_are_checked_and_change_the_decision(rng):
     for bad in (dict(threshold=0), dict(threshold=np.nan), dict(min_matches=7),
                 dict(min_inliers=10.5), dict(homography_ratio=1.5), dict(homography_ratio=0),
-                dict(translation_tolerance=-1), dict(rotation_tolerance=np.inf)):
+                dict(translation_noise_ratio=-1), dict(rotation_tolerance=np.inf)):
         with pytest.raises(InputError, match="TwoViewOptions"):
             TwoViewOptions(**bad)
     scene = pure_translation("X", rng, n_points=200)
     x1, x2 = _matches(scene, rng)
     with pytest.raises(InputError, match="options"):
         estimate_two_view_geometry(x1, x2, image_size=scene.image_size, options={"a": 1})
-    # a translation tolerance of (almost) zero lets the skew-symmetric F through as general
+    # a noise ratio below 1 lets the skew-symmetric F through as general
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=1,
-                                   options=TwoViewOptions(translation_tolerance=1e-12))
+                                   options=TwoViewOptions(translation_noise_ratio=0.5))
     assert g.configuration == Configuration.GENERAL
 
 

@@ -287,6 +287,8 @@ def pair_focal(i: int, j: int, geometry: TwoViewGeometry, *, shared_focal: bool 
                           message=f"{label}: {reason}", **kw)
 
     if g.configuration == Configuration.PURE_ROTATION:
+        if not sc.rotation_determines_focal:
+            return rejected(PairRejection.DEGENERATE_FOCAL, g.message)
         return PairReport(**common, method="rotation (homography)", f=sc.rotation_focal,
                           scores=scores, message=f"{label}: {g.message}")
     motion = None

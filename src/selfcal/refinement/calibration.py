@@ -23,6 +23,8 @@ LOSSES = ("linear", "huber", "soft_l1", "cauchy", "arctan")
 #: A refined intrinsic parameter whose one-sigma uncertainty exceeds this fraction of the
 #: focal length is "not determined by the data": the result is DEGENERATE.
 MAX_RELATIVE_STD = 0.25
+#: Determinacy is judged at no less than this noise (px): see :func:`assess`.
+DETERMINACY_NOISE_FLOOR = 0.1
 #: With every view pair explained by a homography, the rotation-only model is kept when its
 #: noise estimate is at most this multiple of the Gold Standard F's (else the scene is
 #: planar, or the motion has a baseline after all).
@@ -74,14 +76,24 @@ def check_options(model: str, loss: str, loss_scale: float | None,
 
 
 def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular: bool,
-           max_relative_std: float) -> tuple[bool, dict[str, float], dict[str, float], str]:
+           max_relative_std: float, sigma: float
+           ) -> tuple[bool, dict[str, float], dict[str, float], str]:
     """``(determined, std, relative_std, reason)`` of refined intrinsics.
 
     Every intrinsic is in pixels; its uncertainty is compared with the (mean) focal length.
+    Whether the data determine it is judged at a noise of at least
+    :data:`DETERMINACY_NOISE_FLOOR` px: the covariance ``sigma^2 H^-1`` of noise-free data
+    has ``sigma ~ 0`` and would call any configuration determined, a degenerate one too
+    (identical views, two views of a plane, a class (i) pair for two focal lengths). The
+    reported ``relative_std`` is that of the same floored noise; ``std`` is the
+    covariance's own.
     """
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     focal = float(np.mean([theta[i] for i, n in enumerate(names) if n.startswith("f")]))
-    rel = std / focal if focal > 0 else np.full_like(std, np.inf)
+    inflate = max(1.0, DETERMINACY_NOISE_FLOOR / sigma) if sigma > 0 else np.inf
+    with np.errstate(invalid="ignore"):
+        rel = std * inflate / focal if focal > 0 else np.full_like(std, np.inf)
+    rel = np.where(np.isnan(rel), np.inf, rel)
     std_d = dict(zip(names, std.tolist()))
     rel_d = dict(zip(names, rel.tolist()))
     if singular:
@@ -113,7 +125,7 @@ def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str
         P[~np.isfinite(P)] = np.inf
         points = np.where(out.points_ok[:, None], P, np.nan)
     determined, std, rel, reason = assess(out.names, out.theta, out.cov_theta, out.singular,
-                                          max_relative_std)
+                                          max_relative_std, out.sigma)
     focal_ok = all(out.theta[i] > 0 for i, n in enumerate(out.names) if n.startswith("f"))
     Ks = tuple(out.Ks)
     K = Ks[0]
@@ -328,6 +340,13 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                 f" px vs {noise_F:.3g} px for F)")
             if ok:
                 break
+            if tracks.num_views == 2:
+                # one homography explains both views and is no rotation: a plane seen from
+                # two centres, which leaves f undetermined (8 equations for 9 unknowns)
+                return _failure(Status.PLANAR_SCENE, "planar scene: one homography explains "
+                                "the two views and it is no conjugate rotation "
+                                f"({notes['motion_selection']}); two views of a plane do not "
+                                "determine the intrinsics", notes)
     if isinstance(out, str):
         return _failure(Status.TOO_FEW_INLIERS, out, notes)
     return _pack(out, tracks, model, used, notes, mrs, loss)

@@ -9,10 +9,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
-from ..fundamental import estimate_fundamental
+from ..fundamental import estimate_fundamental, estimate_homography
 from ..geometry import hat
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center
 from ..results import Diagnostics, FocalResult, FundamentalResult, Status
+from ..twoview import Configuration, TwoViewOptions, TwoViewScores, decide_configuration
 from ..validation import (
     as_flag,
     as_fundamental,
@@ -52,6 +53,35 @@ def _image_sizes(image_size: Any) -> tuple[tuple[float, float], tuple[float, flo
         pass
     raise InputError("image_size: expected (width, height) or ((w1, h1), (w2, h2)) in pixels, "
                      f"got {image_size!r}")
+
+
+#: The status of a two-view configuration without parallax.
+_CONFIGURATION_STATUS = {
+    Configuration.PLANAR: Status.PLANAR_SCENE,
+    Configuration.PURE_ROTATION: Status.PURE_ROTATION,
+    Configuration.PURE_TRANSLATION: Status.DEGENERATE,
+    Configuration.TOO_LITTLE_MOTION: Status.DEGENERATE,
+    Configuration.TOO_FEW_MATCHES: Status.TOO_FEW_INLIERS,
+    Configuration.DEGENERATE: Status.DEGENERATE,
+}
+
+
+def _configuration(x1: np.ndarray, x2: np.ndarray, fres: FundamentalResult, pp: np.ndarray,
+                   sizes: Any, threshold: float, rng: np.random.Generator
+                   ) -> tuple[Configuration, TwoViewScores, str]:
+    """The pair's configuration (:func:`selfcal.twoview.decide_configuration`) from the
+    robust F and one robust homography; without ``image_size`` the scores are scaled by the
+    matches' bounding box."""
+    if sizes is None:
+        pts = np.vstack([x1, x2])
+        span = np.maximum(pts.max(axis=0) - pts.min(axis=0), 1.0)
+        size = (float(span[0]), float(span[1]))
+    else:
+        size = sizes[0]
+    opts = TwoViewOptions(threshold=threshold, min_inliers=8)
+    hfit = estimate_homography(x1, x2, threshold=opts.homography_threshold_factor * threshold,
+                               rng=rng)
+    return decide_configuration(x1, x2, fres, hfit, (float(pp[0]), float(pp[1])), size, opts)
 
 
 def _given_fundamental(fundamental: Any, n: int) -> FundamentalResult:
@@ -160,8 +190,12 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
         Sampson-distance inlier threshold (px) of the robust F.
     fundamental : (F, inliers), optional
         A robust fit already made on these matches (e.g. ``(g.F, g.inliers)`` of a
-        :class:`~selfcal.twoview.TwoViewGeometry`): F is not estimated again, ``method``
-        and ``threshold`` are not used.
+        :class:`~selfcal.twoview.TwoViewGeometry` whose configuration is ``GENERAL``): F is
+        not estimated again and its configuration not decided again; ``method`` and
+        ``threshold`` are not used. Without it, F is fitted robustly and the configuration
+        decided by :func:`selfcal.twoview.decide_configuration` (with one robust
+        homography): a planar scene is ``PLANAR_SCENE``, a pure rotation ``PURE_ROTATION``,
+        a pure translation or too little motion ``DEGENERATE``.
     closed_form : {"newsam", "sturm", "bougnoux"}
         Initialization: ``"newsam"`` (either model), ``"sturm"`` (shared), ``"bougnoux"``
         (two focal lengths).
@@ -256,6 +290,15 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
                        inliers=fres.inliers, method="robust F")
     F = fres.F
     assert F is not None and fres.inliers is not None
+    if fundamental is None:
+        # the configuration, decided once as for any pair: a plane, a rotation or a pure
+        # translation explains the matches, and F then says nothing about f
+        config, geo_scores, geo_message = _configuration(x1, x2, fres, p1, sizes, threshold, g)
+        scores["configuration"] = {"configuration": str(config), **geo_scores.as_dict()}
+        if config != Configuration.GENERAL:
+            return _result(_CONFIGURATION_STATUS[config], f"{config}: {geo_message}", scores,
+                           shared=shared, inliers=fres.inliers, F=F, method="two-view geometry",
+                           configuration=str(config))
     cf = _closed_form(F, p1, p2, shared, closed_form)
     cf_values = _focal_values(cf, shared)
     scores["closed_form"] = {"method": closed_form, "status": str(cf.status),
@@ -321,7 +364,7 @@ def _finish(out: Outcome, scores: dict[str, Any], init_note: str, shared: bool,
     Fr = np.linalg.inv(K2).T @ (hat(out.t[1]) @ out.R[1]) @ np.linalg.inv(K1)
     Fr /= np.linalg.norm(Fr)
     determined, std, rel, reason = assess(out.names, out.theta, out.cov_theta, out.singular,
-                                          max_relative_std)
+                                          max_relative_std, out.sigma)
     f = (float(out.theta[0]), float(out.theta[0])) if shared else (
         float(out.theta[0]), float(out.theta[1]))
     s = (std[out.names[0]], std[out.names[0]]) if shared else (std["f1"], std["f2"])

@@ -4,7 +4,8 @@
 * :class:`TwoViewGeometry` - the record later stages read (and :meth:`~TwoViewGeometry.with_pose`
   for the relative pose once K is known);
 * :class:`Configuration`, :class:`TwoViewScores`, :class:`TwoViewOptions`;
-* :func:`skew_fraction`, :func:`rotation_consistency` - the scores behind the decision.
+* :func:`translation_noise_ratio`, :func:`skew_fraction`, :func:`rotation_consistency` - the
+  scores behind the decision.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .geometry import (
     estimate_two_view_geometry,
     rotation_consistency,
     skew_fraction,
+    translation_noise_ratio,
 )
 
 __all__ = [
@@ -29,4 +31,5 @@ __all__ = [
     "estimate_two_view_geometry",
     "rotation_consistency",
     "skew_fraction",
+    "translation_noise_ratio",
 ]

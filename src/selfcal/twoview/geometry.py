@@ -22,8 +22,11 @@ In this order (:func:`decide_configuration`):
 3. no fundamental matrix and no dominant homography: ``DEGENERATE`` (nothing explains the
    matches);
 4. fewer than ``min_inliers`` F-inliers: ``TOO_FEW_MATCHES``;
-5. ``F`` skew-symmetric after normalizing both images alike (:func:`skew_fraction` below
-   ``translation_tolerance``): ``PURE_TRANSLATION`` (``R = I``; any focal length explains it);
+5. a skew-symmetric F (no rotation) explains the F-inliers as well as the general F
+   (:func:`translation_noise_ratio` at most ``translation_noise_ratio``): ``PURE_TRANSLATION``
+   (``R = I``; any focal length explains it). A statistical test, not a threshold on how
+   skew F looks: forward motion with a few degrees of pan has an F that is nearly
+   skew-symmetric, and still determines f;
 6. otherwise ``GENERAL``.
 """
 
@@ -35,15 +38,19 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import least_squares, minimize_scalar
 
 from ..errors import InputError
 from ..fundamental import estimate_fundamental, estimate_homography
+from ..fundamental.errors import epipolar_terms
 from ..geometry import (
     essential_from_fundamental,
+    hat,
+    homogeneous,
     image_center,
     image_transform,
     intrinsics,
+    normalization_transform,
     relative_pose_from_essential,
 )
 from ..results import FundamentalResult, HomographyResult, Status, to_jsonable
@@ -65,7 +72,18 @@ __all__ = [
     "estimate_two_view_geometry",
     "rotation_consistency",
     "skew_fraction",
+    "translation_noise_ratio",
 ]
+
+
+#: Noise estimates below this (px) are rounding error.
+NOISE_FLOOR = 1e-9
+#: The pure-translation test compares the models on the matches within this many F
+#: thresholds of F (the F-inliers alone are truncated at the threshold, which favours F).
+LOOSE_INLIER_FACTOR = 3.0
+#: A conjugate rotation determines f when its residual at half or twice the best f exceeds
+#: this (see :attr:`TwoViewScores.rotation_focal_contrast`).
+ROTATION_FOCAL_CONTRAST = 0.01
 
 
 class Configuration(str, Enum):
@@ -113,8 +131,13 @@ class TwoViewOptions:
         ``K^-1 H K`` (det 1) is a rotation when its singular values are within this of 1.
     min_rotation_deg : float
         A conjugate rotation by less than this is ``TOO_LITTLE_MOTION``.
-    translation_tolerance : float
-        F is that of a pure translation when :func:`skew_fraction` is below this.
+    translation_noise_ratio : float
+        The matches are those of a pure translation (``R = I``) when the best skew-symmetric
+        F explains the F-inliers about as well as the general F: the ratio of their noise
+        estimates (:func:`translation_noise_ratio`, each with its own degrees of freedom)
+        at most this. Measured at 1 px over 30 seeded scenes of 100 points each: pure
+        translations 0.78-1.04; forward motion with a 1-degree pan 1.46-2.07 (a pan seen
+        through a narrow field of view looks much like a translation, hence no more).
     """
 
     threshold: float = 1.0
@@ -124,11 +147,11 @@ class TwoViewOptions:
     homography_ratio: float = 0.8
     rotation_tolerance: float = 0.01
     min_rotation_deg: float = 1.0
-    translation_tolerance: float = 0.03
+    translation_noise_ratio: float = 1.25
 
     def __post_init__(self) -> None:
         for name in ("threshold", "homography_threshold_factor", "rotation_tolerance",
-                     "min_rotation_deg", "translation_tolerance"):
+                     "min_rotation_deg", "translation_noise_ratio"):
             as_positive(getattr(self, name), f"TwoViewOptions.{name}")
         for name in ("min_matches", "min_inliers"):
             if as_count(getattr(self, name), f"TwoViewOptions.{name}") < 8:
@@ -155,8 +178,14 @@ class TwoViewScores:
         Fraction of the F-inliers (of all matches when F failed) that H explains.
     rotation_residual, rotation_focal, rotation_angle_deg : float or None
         :func:`rotation_consistency` of H, computed when H dominates.
+    rotation_focal_contrast : float or None
+        The smallest rotation residual at half and at twice ``rotation_focal``: below
+        ``rotation_tolerance`` every focal length makes H a rotation (a rotation about the
+        optical axis, or too small a one), so the rotation does not determine f.
     skew_fraction : float or None
         :func:`skew_fraction` of F, computed for F with enough inliers.
+    translation_noise_ratio : float or None
+        :func:`translation_noise_ratio` of the F-inliers.
     rms_sampson_error : float or None
         RMS Sampson distance (px) of the F-inliers.
     """
@@ -168,8 +197,16 @@ class TwoViewScores:
     rotation_residual: float | None = None
     rotation_focal: float | None = None
     rotation_angle_deg: float | None = None
+    rotation_focal_contrast: float | None = None
     skew_fraction: float | None = None
+    translation_noise_ratio: float | None = None
     rms_sampson_error: float | None = None
+
+    @property
+    def rotation_determines_focal(self) -> bool:
+        """Whether the conjugate rotation pins f down (see ``rotation_focal_contrast``)."""
+        c = self.rotation_focal_contrast
+        return c is not None and c > ROTATION_FOCAL_CONTRAST
 
     def as_dict(self) -> dict[str, Any]:
         return to_jsonable(self)
@@ -302,8 +339,51 @@ def skew_fraction(F: np.ndarray, image_size: tuple[float, float]) -> float:
     return float(np.linalg.norm(Fn + Fn.T) / (2.0 * np.linalg.norm(Fn)))
 
 
+def _signed_sampson(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """Signed Sampson distances (px) of the matches to ``F`` (smooth, for least squares)."""
+    r, l1, l2 = epipolar_terms(F, x1, x2)
+    den = np.sqrt(l2[:, 0] ** 2 + l2[:, 1] ** 2 + l1[:, 0] ** 2 + l1[:, 1] ** 2)
+    return r / np.maximum(den, 1e-300)
+
+
+def translation_noise_ratio(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> float:
+    """How much worse a pure translation explains the matches than the general ``F``.
+
+    A camera that only translates (``R = I``, the same K in both views) has a
+    skew-symmetric fundamental matrix ``F_t = [e]_x`` in pixels, ``e`` the epipole common to
+    both images (2 degrees of freedom against F's 7). ``e`` is fitted to the matches (linear
+    least squares on ``e . (x1 x x2) = 0`` in one similarity-normalized frame, which keeps
+    ``F_t`` skew-symmetric, then Gauss-Newton on the Sampson distances), and the noise
+    estimates ``s^2 = sum d^2 / (N - p)`` of the Sampson distances of each model (``p`` its
+    parameters) are compared: ``s_t / s_F``, both floored at :data:`NOISE_FLOOR` px. About 1
+    for a pure translation; above 1 when the camera rotates.
+
+    ``x1``, ``x2`` should be the matches that F explains within a loose bound (a few times
+    its inlier threshold), so that the median sees the noise of both models alike.
+    """
+    x1 = np.asarray(x1, dtype=np.float64)
+    x2 = np.asarray(x2, dtype=np.float64)
+    n = len(x1)
+    if n < 8:
+        return float("nan")
+    T = normalization_transform(np.vstack([x1, x2]), "isotropic")  # one frame, both images
+    h1, h2 = homogeneous(x1) @ T.T, homogeneous(x2) @ T.T
+    e = np.linalg.svd(np.cross(h1, h2), full_matrices=False)[2][-1]
+
+    def distances(ev: np.ndarray) -> np.ndarray:
+        return _signed_sampson(T.T @ hat(ev / np.linalg.norm(ev)) @ T, x1, x2)
+
+    sol = least_squares(distances, e, method="lm", max_nfev=100)
+
+    def sigma(d: np.ndarray, p: int) -> float:
+        return max(float(np.sqrt(d @ d / (n - p))), NOISE_FLOOR)
+
+    d_F = _signed_sampson(np.asarray(F, dtype=np.float64), x1, x2)
+    return sigma(distances(sol.x), 2) / sigma(d_F, 7)
+
+
 def rotation_consistency(H: np.ndarray, principal_point: tuple[float, float],
-                         image_size: tuple[float, float]) -> tuple[float, float, float]:
+                         image_size: tuple[float, float]) -> tuple[float, float, float, float]:
     """How well ``H`` is a conjugate rotation ``K R K^-1`` for ``K = K(f, principal_point)``.
 
     Searches the focal length ``f`` (0.1 to 10 times the image diagonal, log scale, then a
@@ -318,6 +398,9 @@ def rotation_consistency(H: np.ndarray, principal_point: tuple[float, float],
         That f in px.
     angle_deg : float
         The angle of the nearest rotation.
+    contrast : float
+        The smaller residual at ``f / 2`` and ``2 f``: how sharply the rotation determines
+        f (0 for a rotation about the optical axis, which is a rotation for every f).
     """
     H = np.asarray(H, dtype=np.float64)
     diag = float(np.hypot(*image_size))
@@ -345,19 +428,23 @@ def rotation_consistency(H: np.ndarray, principal_point: tuple[float, float],
     f = float(np.exp(logf))
     M = conjugate(f)
     if M is None:
-        return float(np.inf), f, 0.0
+        return float(np.inf), f, 0.0, 0.0
     U, _, Vt = np.linalg.svd(M)
     R = U @ Vt
     angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
-    return float(min(opt.fun, vals[k])), f, angle
+    contrast = min(residual(logf - np.log(2.0)), residual(logf + np.log(2.0)))
+    return float(min(opt.fun, vals[k])), f, angle, float(contrast)
 
 
 # ---------------------------------------------------------------------------- decision
-def decide_configuration(fit: FundamentalResult, hfit: HomographyResult, num_matches: int,
-                         F: np.ndarray | None, principal_point: tuple[float, float],
+def decide_configuration(x1: np.ndarray, x2: np.ndarray, fit: FundamentalResult,
+                         hfit: HomographyResult, principal_point: tuple[float, float],
                          image_size: tuple[float, float], options: TwoViewOptions
                          ) -> tuple[Configuration, TwoViewScores, str]:
-    """The one configuration decision of a pair (module docstring), its scores and message."""
+    """The one configuration decision of a pair (module docstring) from its two robust fits,
+    its scores and message."""
+    num_matches = len(x1)
+    F = fit.F if fit else None
     nf = fit.num_inliers if fit else 0
     nh = hfit.num_inliers if hfit else 0
     ratio: float | None = None
@@ -370,18 +457,21 @@ def decide_configuration(fit: FundamentalResult, hfit: HomographyResult, num_mat
                 homography_ratio=ratio, rms_sampson_error=None if rms is None else float(rms))
     pct = f"{100 * ratio:.0f} %" if ratio is not None else "?"
     if hfit and ratio is not None and ratio >= options.homography_ratio:
-        res, focal, angle = rotation_consistency(hfit.H, principal_point, image_size)
+        res, focal, angle, contrast = rotation_consistency(hfit.H, principal_point, image_size)
         scores = TwoViewScores(**base, rotation_residual=res, rotation_focal=focal,
-                               rotation_angle_deg=angle)
+                               rotation_angle_deg=angle, rotation_focal_contrast=contrast)
         if res <= options.rotation_tolerance:
             if angle < options.min_rotation_deg:
                 return (Configuration.TOO_LITTLE_MOTION, scores,
                         f"too little motion: a homography close to a rotation by {angle:.2f} deg "
                         f"explains {pct} of the matches")
+            what = ("" if scores.rotation_determines_focal else
+                    "; it is a rotation for every focal length (about the optical axis), so "
+                    "it does not determine f")
             return (Configuration.PURE_ROTATION, scores,
                     f"pure rotation: a homography explains {pct} of the F-inliers and is a "
                     f"conjugate rotation by {angle:.1f} deg for f = {focal:.0f} px (residual "
-                    f"{res:.3f})")
+                    f"{res:.3f}){what}")
         return (Configuration.PLANAR, scores,
                 f"planar scene: a homography explains {pct} of the F-inliers and is no "
                 f"conjugate rotation (residual {res:.3f}), so F does not determine the "
@@ -394,11 +484,16 @@ def decide_configuration(fit: FundamentalResult, hfit: HomographyResult, num_mat
         return (Configuration.TOO_FEW_MATCHES, TwoViewScores(**base),
                 f"too few inliers ({nf} < {options.min_inliers})")
     sk = skew_fraction(F, image_size)
-    scores = TwoViewScores(**base, skew_fraction=sk)
-    if sk < options.translation_tolerance:
+    # the matches F explains within a loose bound: both models' noise seen alike
+    loose = np.abs(_signed_sampson(F, x1, x2)) <= LOOSE_INLIER_FACTOR * options.threshold
+    ratio_t = translation_noise_ratio(F, x1[loose], x2[loose])
+    scores = TwoViewScores(**base, skew_fraction=sk, translation_noise_ratio=ratio_t)
+    if ratio_t <= options.translation_noise_ratio:
         return (Configuration.PURE_TRANSLATION, scores,
-                f"pure translation: F is skew-symmetric (|F + F^T| / 2|F| = {sk:.3g} < "
-                f"{options.translation_tolerance:g}), which every focal length explains")
+                f"pure translation: a skew-symmetric F (no rotation) explains the F-inliers "
+                f"as well as the general F (noise ratio {ratio_t:.3g} <= "
+                f"{options.translation_noise_ratio:g}; |F + F^T| / 2|F| = {sk:.3g}), and "
+                "every focal length explains a pure translation")
     return (Configuration.GENERAL, scores,
             f"{nf}/{num_matches} F-inliers with 3-D parallax")
 
@@ -484,7 +579,7 @@ def estimate_two_view_geometry(x1: Any, x2: Any, *, image_size: tuple[float, flo
     hfit = estimate_homography(x1, x2, threshold=opts.homography_threshold_factor *
                                opts.threshold, rng=gen)
     F = fit.F if fit else None
-    config, scores, message = decide_configuration(fit, hfit, n, F, pp, size, opts)
+    config, scores, message = decide_configuration(x1, x2, fit, hfit, pp, size, opts)
     return TwoViewGeometry(
         configuration=config, F=F, H=hfit.H if hfit else None,
         inliers=fit.inliers if fit else None,
