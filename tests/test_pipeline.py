@@ -8,9 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from selfcal import calibrate_images
 from selfcal.datasets import example_images
 from selfcal.errors import InputError
 from selfcal.pipeline import (
+    CalibrationOptions,
     PairRejection,
     analyze_pair,
     detect_features,
@@ -355,3 +357,27 @@ def test_analyze_pair_with_too_few_matches(rng):
                        image_size=(500, 500), rng=rng).report
     assert not rep.used and rep.rejection == PairRejection.TOO_FEW_MATCHES
     assert "too few matches" in rep.rejected
+
+
+def test_a_few_lucky_pairs_are_not_evidence():
+    """Regression: on a 47-view orbit 1-3 of 135 pairs passed the per-pair gates by chance
+    and gave f = -54 % at 4.6 reported sigmas; with 10 or more pairs with parallax at least
+    10 % of them must inform K."""
+    from selfcal.pipeline.calibrate import _enough_evidence
+
+    opts = CalibrationOptions()
+    assert not _enough_evidence(3, 135, opts)
+    assert not _enough_evidence(1, 12, opts)
+    assert _enough_evidence(14, 135, opts)
+    assert _enough_evidence(1, 3, opts)  # few pairs: every one counts
+    with pytest.raises(InputError, match="min_informative_fraction"):
+        CalibrationOptions(min_informative_fraction=0)
+
+
+def test_three_views_do_not_estimate_the_principal_point():
+    """Regression: --principal-point auto on Merton I (three views) put the principal point
+    42 of its sigmas from the truth; three views leave none out to check it against."""
+    r = calibrate_images(options=CalibrationOptions(principal_point="auto"), progress=False)
+    assert r and not r.principal_point_estimated
+    assert r.principal_point == (255.5, 191.5)
+    assert "leave none out" in r.diagnostics.scores["principal_point_estimation"]

@@ -198,6 +198,12 @@ class Tracks:
                       int(keep.sum()), self.feature[m], self.order[m], self.point_ids[keep],
                       self.num_inconsistent)
 
+    def without_view(self, v: int) -> Tracks:
+        """These tracks without the observations of view ``v`` (its id is kept, empty)."""
+        m = self.view != v
+        return Tracks(self.view[m], self.point[m], self.xy[m], self.num_views, self.num_points,
+                      self.feature[m], self.order[m], self.point_ids, self.num_inconsistent)
+
     def compact_views(self) -> tuple[Tracks, np.ndarray]:
         """These tracks with the views that have no observation removed, and the original id
         of each remaining view."""

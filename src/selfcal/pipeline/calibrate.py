@@ -47,6 +47,10 @@ from .result import ImageCalibration, field_of_view
 
 __all__ = ["CalibrationOptions", "calibrate_images", "select_pairs"]
 
+#: The principal point is estimated from at least this many views: with fewer, no view can
+#: be left out to check it (see ``_estimate_principal_point``).
+MIN_VIEWS_PRINCIPAL_POINT = 4
+
 @dataclass(frozen=True)
 class CalibrationOptions:
     """Every choice of :func:`calibrate_images`, each with one documented default.
@@ -95,6 +99,12 @@ class CalibrationOptions:
         With three or more informative pairs, a robust relative spread of their focal
         lengths (1.4826 MAD / median) above this means the pinhole model does not explain
         the images (strong lens distortion, a dominant plane, moving objects): K is refused.
+    min_informative_fraction : float
+        With at least ``min_pairs_for_evidence`` pairs with parallax, at least this fraction
+        of them must inform K, else K is refused: near a critical motion (an orbit, a
+        turntable) every pair is near-degenerate, and the 1-3 of 135 that pass the per-pair
+        gates by chance gave f = -54 % at 4.6 reported sigmas on a 47-view orbit.
+    min_pairs_for_evidence : int
     max_principal_point_std : float
         Estimate the principal point only when the refinement pins it to within this
         fraction of the longer image side (one sigma) ...
@@ -118,6 +128,8 @@ class CalibrationOptions:
     max_tracks_two_views: int = 1000
     bundle_max_iterations: int = 100
     max_relative_spread: float = 0.4
+    min_informative_fraction: float = 0.1
+    min_pairs_for_evidence: int = 10
     max_principal_point_std: float = 0.01
     min_kruppa_constraints: int = 5
 
@@ -128,13 +140,14 @@ class CalibrationOptions:
             raise InputError(f"two_view: expected TwoViewOptions, got "
                              f"{type(self.two_view).__name__}")
         for name in ("max_frames", "all_pairs_up_to", "pair_window", "max_tracks",
-                     "max_tracks_two_views", "bundle_max_iterations", "min_kruppa_constraints"):
+                     "max_tracks_two_views", "bundle_max_iterations", "min_kruppa_constraints",
+                     "min_pairs_for_evidence"):
             as_count(getattr(self, name), name)
         if self.max_side is not None and as_count(self.max_side, "max_side") < 64:
             raise InputError(f"max_side: expected None or an integer >= 64, got "
                              f"{self.max_side!r}")
         for name in ("prior_relative_std", "assumed_principal_point_std", "max_relative_spread",
-                     "max_principal_point_std"):
+                     "max_principal_point_std", "min_informative_fraction"):
             as_positive(getattr(self, name), name)
         _principal_point(self.principal_point, (100, 100))  # validates the option
         if self.prior_focal is not None and not (isinstance(self.prior_focal, str)
@@ -437,6 +450,16 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
         image_size=size, exif=exif, prior_focal=prior, prior_focal_source=prior_source,
         timings=timings, scores={"notes": notes, "threshold": threshold})
     general = [p for p in pairs if p.used and p.geometry.has_parallax]
+    with_parallax = [p for p in pairs if p.geometry.has_parallax]
+    common["scores"]["informative_fraction"] = (len(general) / len(with_parallax)
+                                                if with_parallax else 0.0)
+    if general and not _enough_evidence(len(general), len(with_parallax), opts):
+        timings["total"] = time.perf_counter() - t_start
+        reason = (f"too little evidence: only {len(general)} of the {len(with_parallax)} pairs "
+                  f"with parallax inform K (< {100 * opts.min_informative_fraction:.0f} %); "
+                  "that few pairs pass the per-pair gates by chance near a critical motion "
+                  "(an orbit, a turntable), so no K is reported")
+        return _fail(Status.DEGENERATE, reason, common)
     rotation = [p for p in pairs
                 if p.used and p.geometry.configuration == Configuration.PURE_ROTATION]
     if not general and rotation:
@@ -450,6 +473,16 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
         return _fail(status, reason, common)
     return _calibrate_general(general, pairs, features, views, pp, estimate_pp, prior, opts,
                               common, t_start)
+
+
+def _enough_evidence(num_informative: int, num_with_parallax: int,
+                     opts: CalibrationOptions) -> bool:
+    """Whether the informative pairs are more than the few that pass the per-pair gates by
+    chance: with at least ``min_pairs_for_evidence`` pairs with parallax, at least
+    ``min_informative_fraction`` of them must inform K."""
+    if num_with_parallax < opts.min_pairs_for_evidence:
+        return True
+    return num_informative >= opts.min_informative_fraction * num_with_parallax
 
 
 def _fuse(general: list[PairReport], num_views: int, shared_focal: bool, prior: float | None,
@@ -687,14 +720,19 @@ def _estimate_principal_point(tracks: Tracks, f0: float, pp0: tuple[float, float
                               opts: CalibrationOptions, pairs: list[ImagePair]
                               ) -> dict[str, Any]:
     """Refine a shared focal length and principal point; accept the principal point only
-    when the views determine it: the informative pairs' Kruppa equations give at least
-    ``min_kruppa_constraints`` independent constraints at the current K
-    (:func:`selfcal.degeneracy.count_kruppa_constraints`), and the bundle adjustment pins it
-    to within ``max_principal_point_std`` of the image size."""
+    when the views determine it: at least :data:`MIN_VIEWS_PRINCIPAL_POINT` views, the
+    informative pairs' Kruppa equations give at least ``min_kruppa_constraints`` independent
+    constraints at the current K (:func:`selfcal.degeneracy.count_kruppa_constraints`), and
+    its std, the larger of the bundle adjustment's and the leave-one-view-out spread, is
+    within ``max_principal_point_std`` of the image size."""
     num_views = tracks.num_views
     if num_views < 3 or len(Fs) < 2:
         return {"ok": False, "note": "two views never determine the principal point "
                 "(one Kruppa pair gives 2 constraints for the 3 unknowns f, cx, cy)"}
+    if num_views < MIN_VIEWS_PRINCIPAL_POINT:
+        return {"ok": False, "note": f"{num_views} views leave none out to check the "
+                "principal point against (its covariance alone understates the error: on "
+                "Merton College I three views put it 42 sigmas from the truth)"}
     K0 = intrinsics(f0, pp0)
     try:
         count = int(count_kruppa_constraints(np.array(Fs), K0, normalized=False).count)
@@ -704,23 +742,39 @@ def _estimate_principal_point(tracks: Tracks, f0: float, pp0: tuple[float, float
         return {"ok": False, "note": f"the {len(Fs)} informative pairs give {count} "
                 f"independent Kruppa constraints, fewer than {opts.min_kruppa_constraints}: "
                 "the principal point is not determined", "kruppa_constraints": count}
-    cal, _ = refine_focal(tracks, np.array([K0] * num_views), opts, model="f+pp", pairs=pairs)
+    K0s = np.array([K0] * num_views)
+    cal, _ = refine_focal(tracks, K0s, opts, model="f+pp", pairs=pairs)
     ref = _refined(cal)
     if ref is None:
         msg = cal.diagnostics.message if cal is not None else "too few tracks"
         return {"ok": False, "note": f"the principal point is not determined: {msg}"}
+    # leave one view out: the spread of the principal point over the subsets is the error
+    # the covariance does not see (lens distortion, a weak view, the inlier selection)
+    subsets = []
+    for v in range(num_views):
+        sub, _ = refine_focal(tracks.without_view(v), K0s, opts, model="f+pp", pairs=pairs)
+        r = _refined(sub)
+        if r is None:
+            return {"ok": False, "note": f"the principal point is not determined without view "
+                    f"{v} (leave-one-view-out check)"}
+        subsets.append(r.K[:2, 2])
+    jack = np.sqrt((num_views - 1) / num_views *
+                   np.sum((np.array(subsets) - np.mean(subsets, axis=0)) ** 2, axis=0))
     sd = ref.std
-    scx, scy = float(sd.get("cx", np.inf)), float(sd.get("cy", np.inf))
+    scx = max(float(sd.get("cx", np.inf)), float(jack[0]))
+    scy = max(float(sd.get("cy", np.inf)), float(jack[1]))
     lim = opts.max_principal_point_std * max(size)
     if not (scx <= lim and scy <= lim):
-        note = (f"the principal point is poorly determined (std {scx:.1f}, {scy:.1f} px > "
-                f"{lim:.1f} px); kept at the image centre")
+        note = (f"the principal point is poorly determined (std {scx:.1f}, {scy:.1f} px, the "
+                f"larger of the covariance's and the leave-one-view-out spread, > {lim:.1f} "
+                "px); kept at the image centre")
         return {"ok": False, "note": note}
     K = ref.K
     return {"ok": True, "pp": (float(K[0, 2]), float(K[1, 2])), "std": (scx, scy),
             "kruppa_constraints": count,
             "f": float(K[0, 0]), "f_std": float(sd.get("f", np.nan)),
-            "note": f"principal point estimated with std ({scx:.1f}, {scy:.1f}) px"}
+            "note": f"principal point estimated with std ({scx:.1f}, {scy:.1f}) px (the larger "
+                    "of the covariance's and the leave-one-view-out spread)"}
 
 
 def _calibrate_rotation(rotation: list[ImagePair], pairs: list[ImagePair],
