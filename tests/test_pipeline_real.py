@@ -268,3 +268,36 @@ def test_uzh_matches_agree_with_the_curated_ones(shared_data):
                          image_size=u.image_size, rng=np.random.default_rng(0)).report
     assert rep84.used and rep84.f_std is not None
     assert abs(rep84.f - u.focal) <= STD_COVERAGE * rep84.f_std
+
+
+@pytest.mark.parametrize("bad", [
+    [np.zeros((64, 64, 2), np.uint8)] * 2,  # two channels
+    [np.zeros((64, 64, 5), np.uint8)] * 2,  # five channels
+    [np.full((64, 64), np.nan)] * 2,
+    [np.zeros((64, 64), complex)] * 2,
+    [None, None],
+    [np.zeros(10)] * 2,
+])
+def test_bad_images_are_input_errors_not_crashes(bad):
+    """Regression: cv2.error on (H, W, 1|2|5) arrays, TypeError on None, a RuntimeWarning on
+    an all-NaN image and a ComplexWarning on complex pixels."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(selfcal.InputError, match="image"):
+            selfcal.calibrate_images(bad, progress=False)
+
+
+def test_a_one_channel_array_is_an_image():
+    rng = np.random.default_rng(0)
+    r = selfcal.calibrate_images([rng.integers(0, 255, (64, 64, 1), dtype=np.uint8)] * 2,
+                                 progress=False)
+    assert not r and r.status == selfcal.Status.TOO_FEW_INLIERS
+
+
+def test_an_absurd_prior_is_an_input_error():
+    """Regression: prior_focal=1e300 leaked an overflow RuntimeWarning from the fusion."""
+    with pytest.raises(selfcal.InputError, match="prior_focal"):
+        selfcal.calibrate_images(options=selfcal.CalibrationOptions(prior_focal=1e300),
+                                 progress=False)

@@ -47,6 +47,9 @@ from .result import ImageCalibration, field_of_view
 
 __all__ = ["CalibrationOptions", "calibrate_images", "select_pairs"]
 
+#: A prior focal length outside these multiples of the image's longer side is a mistake
+#: (fields of view of about 0.6 to 180 degrees).
+PLAUSIBLE_FOCAL_FACTORS = (0.005, 100.0)
 #: The principal point is estimated from at least this many views: with fewer, no view can
 #: be left out to check it (see ``_estimate_principal_point``).
 MIN_VIEWS_PRINCIPAL_POINT = 4
@@ -208,6 +211,12 @@ def _prior(prior_focal: Any, views: list[View]) -> tuple[float | None, str, str]
                          f"{prior_focal!r}") from None
     if not np.isfinite(f) or f <= 0:
         raise InputError(f"prior_focal: expected a positive focal length in px, got {f!r}")
+    if views:
+        side = max(views[0].size)
+        lo, hi = PLAUSIBLE_FOCAL_FACTORS
+        if not lo * side <= f <= hi * side:
+            raise InputError(f"prior_focal: expected a focal length within {lo:g} to {hi:g} "
+                             f"times the image's longer side ({side} px), got {f!r}")
     return f, "user", ""
 
 

@@ -106,17 +106,29 @@ def load_image(image: str | Path | np.ndarray, *, grayscale: bool = True) -> np.
     cv2 = _cv2()
     if isinstance(image, np.ndarray):
         img = image
-        if img.ndim not in (2, 3) or img.size == 0:
-            raise InputError(f"image: expected an (H, W) or (H, W, C) array, got {img.shape}")
+        if img.ndim not in (2, 3) or img.size == 0 or (img.ndim == 3 and
+                                                       img.shape[2] not in (1, 3, 4)):
+            raise InputError(f"image: expected an (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) "
+                             f"array, got shape {img.shape}")
+        if img.dtype.kind not in "uif":
+            raise InputError(f"image: expected a real (integer or float) array, got dtype "
+                             f"{img.dtype}")
         if img.dtype != np.uint8:
             a = img.astype(np.float64)
-            mx = float(np.nanmax(a)) if a.size else 1.0
+            if not np.all(np.isfinite(a)):
+                raise InputError("image: expected finite pixel values, got NaN or inf")
+            mx = float(a.max())
             a = a * (255.0 / mx if mx > 1.0 else 255.0)
             img = np.clip(a, 0, 255).astype(np.uint8)
+        if img.ndim == 3 and img.shape[2] == 1:
+            img = img[:, :, 0]
         if grayscale and img.ndim == 3:
-            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else
-                               cv2.COLOR_BGRA2GRAY)
+            img = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_BGR2GRAY
+                               if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
         return img
+    if not isinstance(image, (str, Path)):
+        raise InputError(f"image: expected a file path or an array, got "
+                         f"{type(image).__name__}")
     p = Path(image)
     if not p.is_file():
         raise InputError(f"image: no such file {str(p)!r}")

@@ -64,6 +64,9 @@ def _expand(items: list[str | Path | np.ndarray]) -> tuple[list[str | Path | np.
         if isinstance(item, np.ndarray):
             out.append(item)
             continue
+        if not isinstance(item, (str, Path)):
+            raise InputError(f"images: expected file paths, folders or arrays, got "
+                             f"{type(item).__name__}")
         p = Path(item)
         if p.is_dir():
             inside = folder_images(p)

@@ -31,7 +31,10 @@ FLOW_CORNERS = 300
 
 
 def is_video(path: str | Path) -> bool:
-    """Whether ``path`` has a video file extension (:data:`VIDEO_EXTENSIONS`)."""
+    """Whether ``path`` has a video file extension (:data:`VIDEO_EXTENSIONS`); False for
+    anything that is not a path."""
+    if not isinstance(path, (str, Path)):
+        return False
     return Path(path).suffix.lower() in VIDEO_EXTENSIONS
 
 
