@@ -381,3 +381,22 @@ def test_three_views_do_not_estimate_the_principal_point():
     assert r and not r.principal_point_estimated
     assert r.principal_point == (255.5, 191.5)
     assert "leave none out" in r.diagnostics.scores["principal_point_estimation"]
+
+
+def test_a_truncated_jpeg_is_one_clear_error(tmp_path, rng, capfd):
+    """Regression: libjpeg's 'Premature end of JPEG file' reached stderr and the partial
+    image was calibrated; FFmpeg's 'moov atom not found' likewise."""
+    from selfcal.pipeline import load_image
+
+    good = tmp_path / "good.jpg"
+    cv2.imwrite(str(good), _textured(rng, (120, 160)))
+    data = good.read_bytes()
+    bad = tmp_path / "bad.jpg"
+    bad.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="damaged"):
+        load_image(bad)
+    video = tmp_path / "bad.mp4"
+    video.write_bytes(b"\0" * 1000)
+    with pytest.raises(InputError, match="could not open"):
+        sample_video_frames(video)
+    assert "Premature" not in capfd.readouterr().err

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ._native import captured_stderr, native_message
 
 __all__ = [
     "Features",
@@ -132,9 +133,14 @@ def load_image(image: str | Path | np.ndarray, *, grayscale: bool = True) -> np.
     p = Path(image)
     if not p.is_file():
         raise InputError(f"image: no such file {str(p)!r}")
-    img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR)
+    with captured_stderr() as native:
+        img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if grayscale else cv2.IMREAD_COLOR)
+    said = native_message([ln for ln in native if "WARN" not in ln or "imread" not in ln])
     if img is None:
-        raise InputError(f"image: could not read {str(p)!r} as an image")
+        raise InputError(f"image: could not read {str(p)!r} as an image"
+                         + (f" ({said})" if said else ""))
+    if said:  # decoded, but the decoder complained: a truncated or damaged file
+        raise InputError(f"image: {str(p)!r} is damaged ({said})")
     return img
 
 

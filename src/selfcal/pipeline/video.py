@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ._native import captured_stderr, native_message
 from ._progress import progress_bar
 
 __all__ = ["VideoFrames", "is_video", "sample_video_frames"]
@@ -117,9 +118,13 @@ def sample_video_frames(path: str | Path, max_frames: int = 20, *,
         raise InputError(f"min_flow: expected a fraction in (0, 1), got {min_flow!r}")
     if int(stride) < 1:
         raise InputError(f"stride: expected a positive integer, got {stride!r}")
-    cap = cv2.VideoCapture(str(p))
-    if not cap.isOpened():
-        raise InputError(f"video: OpenCV could not open {str(p)!r}")
+    with captured_stderr() as native:
+        cap = cv2.VideoCapture(str(p))
+        opened = cap.isOpened()
+    if not opened:
+        said = native_message(native)
+        raise InputError(f"video: OpenCV could not open {str(p)!r}"
+                         + (f" ({said})" if said else ""))
     total = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
     fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
 
