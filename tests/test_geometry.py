@@ -8,7 +8,7 @@ import pytest
 from selfcal import InputError
 from selfcal.geometry import (
     axis_angle_from_rotation,
-    cheirality_mask,
+    chirality_mask,
     depths,
     diac_from_intrinsics,
     epipoles,
@@ -181,13 +181,13 @@ def test_triangulation_is_exact_and_cheirality_is_right(rng):
     P1, P2 = scene.camera(0), scene.camera(1)
     X = triangulate_points(P1, P2, scene.project(0), scene.project(1))
     assert np.allclose(X, scene.points, rtol=TIGHT, atol=TIGHT)
-    assert cheirality_mask(P1, P2, X).all()
+    assert chirality_mask(P1, P2, X).all()
     assert np.allclose(depths(P1, X), scene.depths(0), rtol=TIGHT)
     # a scaled, negated camera matrix still measures the same depth
     assert np.allclose(depths(-3.0 * P2, X), depths(P2, X), rtol=TIGHT)
     behind = X.copy()
     behind[:, 2] *= -1
-    assert not cheirality_mask(P1, P2, behind).any()
+    assert not chirality_mask(P1, P2, behind).any()
 
 
 def test_normalization_transforms(rng):

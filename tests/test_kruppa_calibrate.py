@@ -9,8 +9,15 @@ import pytest
 
 import selfcal
 from selfcal import InputError, Status
-from selfcal.geometry import intrinsics, intrinsics_error, is_positive_definite, rotation_about
-from selfcal.kruppa._linalg import image_transform, sym_from_vec, vec_from_sym
+from selfcal.geometry import (
+    image_transform,
+    intrinsics,
+    intrinsics_error,
+    is_positive_definite,
+    rotation_about,
+    sym_from_vec,
+    vec_from_sym,
+)
 from selfcal.simulation import ma_protocol, motion_sequence
 from selfcal.simulation.scene import Scene
 

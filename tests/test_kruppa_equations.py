@@ -13,7 +13,7 @@ from scipy.optimize import minimize
 import selfcal
 from selfcal import InputError, MotionClass, Status
 from selfcal.geometry import epipoles, hat, intrinsics, normalize_sl3, rotation_about
-from selfcal.kruppa._linalg import sym_from_vec, vec_from_sym
+from selfcal.geometry.conics import sym_from_vec, vec_from_sym
 from selfcal.simulation import ma_protocol, motion_sequence
 
 EXACT = 1e-9  # relative residual of an exact equation in double precision

@@ -21,7 +21,11 @@ def _describe(a: object) -> str:
 #: enforcement sits near 1e-4, a unit F with 3 % noise on every entry below 0.04, the
 #: identity at 0.19. A gross check only: half of all Gaussian random matrices pass it.
 NOT_RANK_TWO = 0.05
-#: ``s2 <= RANK_TOL * s1``: a rank-1 matrix, which no pair of cameras produces.
+#: The one relative singular-value tolerance of selfcal's exact rank tests: a singular value
+#: ``s[k] <= RANK_TOL * s[0]`` counts as zero. Exact data gives ~1e-16; 1e-10 leaves six
+#: orders of magnitude for accumulated rounding and keeps genuinely small but non-zero
+#: values (a rotation of 1e-6 rad) as non-zero. Used for F (rank 1 refused), for the 8-point
+#: and DLT systems, and for the stacked calibration systems.
 RANK_TOL = 1e-10
 
 
@@ -32,6 +36,13 @@ def rank_two_violation(F: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(F, axis=(-2, -1))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(n > 0, np.abs(np.linalg.det(F)) / n**3, 0.0)
+
+
+def unit_max(M: np.ndarray) -> np.ndarray:
+    """``M / max|M|`` (unchanged when zero): the scale-free copy every "any scale" input is
+    reduced to before products that could overflow or underflow."""
+    top = float(np.abs(M).max()) if M.size else 0.0
+    return M / top if top > 0 else M
 
 
 def as_fundamental(F: object, name: str = "F", *, allow_zero: bool = False) -> np.ndarray:
@@ -59,6 +70,15 @@ def as_fundamental(F: object, name: str = "F", *, allow_zero: bool = False) -> n
     return A
 
 
+def as_fundamentals(Fs: object, name: str = "Fs", min_count: int = 1) -> np.ndarray:
+    """A stack ``(N, 3, 3)`` of fundamental matrices (each checked by :func:`as_fundamental`),
+    N >= ``min_count``."""
+    arr = as_matrices(Fs, name, min_count=min_count)
+    for i, F in enumerate(arr):
+        as_fundamental(F, f"{name}[{i}]")
+    return arr
+
+
 def as_intrinsics(K: object, name: str = "K") -> np.ndarray:
     """A finite upper-triangular 3x3 with a positive diagonal, scaled to ``K[2, 2] = 1``."""
     A = as_matrix(K, name)
@@ -74,12 +94,20 @@ def as_intrinsics(K: object, name: str = "K") -> np.ndarray:
 
 
 def as_float_array(a: object, name: str) -> np.ndarray:
-    """Convert to a float64 array or raise InputError naming ``name``."""
+    """Convert real numbers (floats or integers) to a float64 array, or raise InputError
+    naming ``name``: complex values (whose imaginary part would be dropped), booleans,
+    strings and other objects are refused."""
     try:
-        arr = np.asarray(a, dtype=np.float64)
+        raw = np.asarray(a)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: expected numbers, got {_describe(a)} ({exc})") from None
-    return arr
+    if raw.dtype.kind not in "fiu":
+        what = {"c": "complex numbers", "b": "booleans", "U": "strings", "S": "bytes",
+                "O": "Python objects (a ragged or mixed sequence?)"}.get(raw.dtype.kind,
+                                                                        f"dtype {raw.dtype}")
+        raise InputError(f"{name}: expected numbers (real), got {what} ({_describe(a)})")
+    with np.errstate(over="ignore"):  # float128 beyond float64 becomes inf: refused later
+        return raw.astype(np.float64, copy=False)
 
 
 def require_finite(arr: np.ndarray, name: str) -> np.ndarray:
@@ -120,14 +148,20 @@ def as_matrices(a: object, name: str, min_count: int = 1) -> np.ndarray:
 
 
 def as_points(a: object, name: str, min_count: int = 1, dim: int = 2) -> np.ndarray:
-    """Finite points as an ``(N, dim)`` array; ``(N, dim+1)`` homogeneous input is dehomogenized."""
+    """Finite points as an ``(N, dim)`` array; ``(N, dim+1)`` homogeneous input is dehomogenized
+    and OpenCV's ``(N, 1, dim)`` layout is accepted."""
     arr = as_float_array(a, name)
+    if arr.ndim == 3 and arr.shape[1] == 1 and arr.shape[2] in (dim, dim + 1):
+        arr = arr[:, 0, :]
     if arr.ndim == 2 and arr.shape[1] == dim + 1 and arr.shape[0] != dim:
         require_finite(arr, name)
         w = arr[:, dim:]
         if np.any(np.abs(w) < 1e-300):
             raise InputError(f"{name}: homogeneous points with zero last coordinate")
-        arr = arr[:, :dim] / w
+        with np.errstate(over="ignore"):
+            arr = arr[:, :dim] / w
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{name}: homogeneous points too close to infinity for float64")
     if arr.ndim != 2 or arr.shape[1] != dim:
         raise InputError(f"{name}: expected an array of shape (N, {dim}), got shape {arr.shape}")
     if arr.shape[0] < min_count:
@@ -147,13 +181,23 @@ def as_point_pair(x1: object, x2: object, min_count: int, dim: int = 2
 
 
 def as_vector(a: object, name: str, size: int) -> np.ndarray:
-    arr = as_float_array(a, name).reshape(-1) if np.ndim(a) <= 1 else as_float_array(a, name)
+    arr = as_float_array(a, name)
+    if arr.ndim <= 1:
+        arr = arr.reshape(-1)
     if arr.shape != (size,):
         raise InputError(f"{name}: expected {size} numbers, got shape {np.shape(a)}")
     return require_finite(arr, name)
 
 
+def _real_scalar(value: object) -> bool:
+    """A real number (not a bool, string, complex or array)."""
+    return (isinstance(value, (int, float, np.integer, np.floating))
+            and not isinstance(value, (bool, np.bool_)))
+
+
 def as_positive(value: object, name: str) -> float:
+    if not _real_scalar(value):
+        raise InputError(f"{name}: expected a positive number, got {value!r}")
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -165,6 +209,8 @@ def as_positive(value: object, name: str) -> float:
 
 def as_probability(value: object, name: str, *, closed: bool = False) -> float:
     """A float strictly between 0 and 1 (in [0, 1] with ``closed``), else InputError."""
+    if not _real_scalar(value):
+        raise InputError(f"{name}: expected a number in (0, 1), got {value!r}")
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):

@@ -8,9 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import intrinsics_from_diac, is_positive_definite
-from ..geometry.conics import congruence_rows, vec_from_sym
-from ..kruppa.equations import _kruppa_parts
+from ..geometry import (
+    congruence_rows,
+    epipoles,
+    intrinsics_from_diac,
+    is_positive_definite,
+    kruppa_rows,
+    vec_from_sym,
+)
 from ..validation import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
 
 __all__ = ["ConstraintCount", "count_kruppa_constraints", "lyapunov_kernel_dimension"]
@@ -157,7 +162,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     blocks, gammas, ratio_rows, refs, ratio_refs, residual = [], [], [], [], [], 0.0
     for Fi in Fs:
         E = _calibrated(Fi, K)
-        P, Q = _kruppa_parts(E)
+        P, Q = kruppa_rows(E, epipoles(E)[1])
         a, b = P @ v, Q @ v
         lam2 = float(a @ b / (b @ b))
         N = P / lam2 - Q

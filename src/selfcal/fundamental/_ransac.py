@@ -290,3 +290,122 @@ def robust_fit(*, method: str, cv2: Any, cv2_estimate: Callable[[], tuple[Any, A
                          f"{method}: {count} inliers at {threshold:g} px, at least "
                          f"{min_inliers} are needed to determine {what}")
     return RobustFit(fit[0], inliers, iterations, local_optimizations, Status.OK, "")
+
+
+#: A model is accepted only when its number of false alarms (Moisan and Stival 2004) is below
+#: this: the expected number of models that uniformly random matches would support as well,
+#: over every hypothesis tried. 1 is the a contrario convention ("meaningful").
+MAX_FALSE_ALARMS = 1.0
+
+
+def log10_false_alarms(num_points: int, num_inliers: int, sample_size: int,
+                       models_per_sample: int, alpha: float) -> float:
+    """``log10 NFA`` of a model with ``num_inliers`` of ``num_points`` matches (ORSA).
+
+    ``NFA = m (n - s) C(n, k) C(k, s) alpha^(k - s)``: ``m`` models per minimal sample of
+    size ``s``, ``n - s`` possible inlier counts, ``C(n, k) C(k, s)`` ways of choosing the
+    inliers and the sample among them, and ``alpha`` the probability that a uniformly random
+    match falls within the threshold of a given model (Moisan and Stival 2004, eq. 9;
+    Moisan, Moulon and Monasse 2012 for homographies). Below 0 (NFA < 1): random matches
+    would not be expected to support any model this well.
+    """
+    n, k, s = num_points, num_inliers, sample_size
+    if k <= s or n <= s:
+        return math.inf
+    a = min(max(alpha, 1e-300), 1.0)
+    log_comb = (math.lgamma(n + 1) - math.lgamma(k + 1) - math.lgamma(n - k + 1)
+                + math.lgamma(k + 1) - math.lgamma(s + 1) - math.lgamma(k - s + 1))
+    return (math.log10(models_per_sample * (n - s)) + log_comb / math.log(10)
+            + (k - s) * math.log10(a))
+
+
+def bounding_box(x: np.ndarray) -> tuple[float, float]:
+    """``(diameter, area)`` of the axis-aligned bounding box of (N, 2) points (area >= 1 px^2,
+    so that a degenerate box still gives a finite probability)."""
+    ext = x.max(axis=0) - x.min(axis=0)
+    return float(np.hypot(*ext)), float(max(ext[0] * ext[1], 1.0))
+
+
+#: Coordinates this far from the origin, in units of their spread, cannot carry a pixel-space
+#: model: with float64's 2.2e-16 the rounding error of ``x2^T F x1`` is ~eps (M / d)^2 d px
+#: for magnitude M and spread d, i.e. 0.01 px at M / d = 1e6 and 100 px at 1e8.
+def check_float_range(x1: np.ndarray, x2: np.ndarray, threshold: float) -> None:
+    """Raise InputError when float64 cannot resolve ``threshold`` pixels at these coordinates.
+
+    The bound ``eps (M / d)^2 d`` (``M`` largest coordinate, ``d`` mean distance to the
+    centroid) estimates the rounding error of the epipolar or transfer residual of a model in
+    pixel coordinates; where it exceeds the threshold the inliers and the model are noise.
+    """
+    worst, spread = 0.0, 0.0
+    for x in (x1, x2):
+        d = float(np.mean(np.linalg.norm(x - x.mean(axis=0), axis=1)))
+        M = float(np.abs(x).max())
+        if d > 0 and np.finfo(np.float64).eps * (M / d) ** 2 * d > worst:
+            worst, spread = np.finfo(np.float64).eps * (M / d) ** 2 * d, d
+    if worst > threshold:
+        raise InputError(
+            f"x1, x2: coordinates up to {max(np.abs(x1).max(), np.abs(x2).max()):.3g} px from "
+            f"the origin with a spread of {spread:.3g} px: float64 resolves a pixel-space "
+            f"model only to ~{worst:.3g} px, above the {threshold:g} px threshold; subtract a "
+            "common offset from both images first")
+
+
+@dataclass(frozen=True)
+class FinalFit:
+    """The inlier set of a :class:`RobustFit` refitted and judged once (F and H alike).
+
+    ``status`` OK with ``model``; ``DEGENERATE`` when the inliers admit no fit or do not
+    determine the model (``singular_values[rank_index] ~ 0``); ``TOO_FEW_INLIERS`` when
+    uniformly random matches would support a model as well (``log10_nfa >= 0``).
+    """
+
+    model: Model | None
+    status: Status
+    message: str
+    configuration: str | None
+    inliers: np.ndarray
+    num_inliers: int
+    residuals: np.ndarray | None  # of the inliers, under ``model``
+    singular_values: np.ndarray | None
+    condition_number: float | None
+    log10_nfa: float | None
+
+
+def conclude_fit(fit: RobustFit, *, method: str, solve: Callable[[np.ndarray], tuple[Any, Any]],
+                 residuals: Residuals, rank_index: int, rank_tol: float, what: str,
+                 degenerate_because: str, alpha: float | None, sample_size: int,
+                 models_per_sample: int, num_points: int) -> FinalFit:
+    """Refit ``fit.inliers`` with ``solve`` (mask -> ``(model, singular values)``), measure
+    the inliers and decide OK / DEGENERATE / TOO_FEW_INLIERS.
+
+    ``alpha`` is the probability that a random match is an inlier of a given model (None for
+    a direct fit on all points, which is not tested for significance).
+    """
+    mask = fit.inliers
+    assert mask is not None
+    k = int(np.count_nonzero(mask))
+    try:  # the singular values of the final system tell whether the inliers determine it
+        model_all, s = solve(mask)
+    except InputError as exc:
+        return FinalFit(None, Status.DEGENERATE, f"{method}: {exc}", None, mask, k, None, None,
+                        None, None)
+    model = model_all if fit.model is None else fit.model
+    r_in = residuals(model)[mask]
+    cond = float(s[0] / s[rank_index]) if s[rank_index] > 0 else float("inf")
+    nfa = None if alpha is None else log10_false_alarms(num_points, k, sample_size,
+                                                        models_per_sample, alpha)
+    common = dict(inliers=mask, num_inliers=k, residuals=r_in, singular_values=s,
+                  condition_number=cond, log10_nfa=nfa)
+    if s[rank_index] <= rank_tol * s[0]:
+        return FinalFit(None, Status.DEGENERATE,
+                        f"{method}: the {k} inliers do not determine {what} ({rank_index + 1}th "
+                        f"singular value {s[rank_index]:.2g} of the final system ~ 0): "
+                        f"{degenerate_because}", f"rank-deficient {what} system", **common)
+    if nfa is not None and nfa >= math.log10(MAX_FALSE_ALARMS):
+        return FinalFit(None, Status.TOO_FEW_INLIERS,
+                        f"{method}: {k} of {num_points} matches support {what}, but uniformly "
+                        f"random matches would do as well at this threshold (number of false "
+                        f"alarms 10^{nfa:.1f} >= {MAX_FALSE_ALARMS:g}; a random match is an "
+                        f"inlier with probability {alpha:.2g}): no significant {what}",
+                        "not significant", **common)
+    return FinalFit(model, Status.OK, "", None, **common)

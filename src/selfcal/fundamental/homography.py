@@ -18,6 +18,7 @@ from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
 from ..results import Diagnostics, HomographyResult, Status
 from ..validation import (
+    RANK_TOL,
     as_count,
     as_matrix,
     as_point_pair,
@@ -29,12 +30,15 @@ from ..validation import (
 from ._ransac import (
     RansacOutcome,
     RobustFit,
+    bounding_box,
+    check_float_range,
+    conclude_fit,
     iteration_note,
     resolve_method,
     robust_fit,
     run_ransac,
 )
-from .linear import NORMALIZATIONS, RANK_TOL, canonical_scale, null_space_svd
+from .linear import NORMALIZATIONS, canonical_scale, null_space_svd
 
 __all__ = ["estimate_homography", "homography_dlt", "homography_transfer_error"]
 
@@ -234,6 +238,13 @@ def ransac_homography(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confi
         local_optimization=local_optimization)
 
 
+def _random_inlier_probability(x2: np.ndarray, threshold: float) -> float:
+    """Probability that a uniformly random match is an inlier of a given H: ``x2`` must fall
+    within ``threshold`` of ``H x1``, ``alpha = pi threshold^2 / A`` over the bounding box of
+    the points of image 2 (Moisan, Moulon and Monasse 2012)."""
+    return float(np.pi * threshold**2 / bounding_box(x2)[1])
+
+
 def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
                         threshold: float = 3.0, confidence: float = 0.999,
                         max_iterations: int = 10000,
@@ -324,6 +335,7 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     confidence = as_probability(confidence, "confidence")
     max_iterations = as_count(max_iterations, "max_iterations")
     gen = as_rng(rng)
+    check_float_range(x1, x2, threshold)
     used, cv2 = resolve_method(method, "lo-ransac")
     n = len(x1)
 
@@ -356,35 +368,35 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
         return HomographyResult(
             H=None, status=fit.status, inliers=fit.inliers, num_iterations=fit.num_iterations,
             diagnostics=Diagnostics(message=fit.message, scores=scores))
-    mask = fit.inliers
-    assert mask is not None
-    try:  # the singular values of the final system tell whether the inliers determine H
-        H_all, s = solve_dlt(x1[mask], x2[mask], normalization)
-    except InputError as exc:
+    final = conclude_fit(
+        fit, method=used, solve=lambda m: solve_dlt(x1[m], x2[m], normalization),
+        residuals=lambda H: transfer_errors(H, x1, x2), rank_index=7, rank_tol=RANK_TOL,
+        what="H", degenerate_because="collinear or repeated points",
+        alpha=None if used == "dlt" else _random_inlier_probability(x2, threshold),
+        sample_size=SAMPLE_SIZE, models_per_sample=1, num_points=n)
+    k = final.num_inliers
+    scores["log10_false_alarms"] = final.log10_nfa
+    common: dict[str, Any] = {}
+    if final.residuals is not None:
+        rms = float(np.sqrt(np.mean(final.residuals**2)))
+        scores.update(num_inliers=k, inlier_ratio=k / n, rms_transfer_error=rms,
+                      median_transfer_error=float(np.median(final.residuals)))
+        common = {"singular_values": final.singular_values,
+                  "condition_number": final.condition_number, "residual": rms}
+    if final.status != Status.OK:
+        configuration = ("collinear points" if final.status == Status.DEGENERATE
+                         and final.residuals is not None else final.configuration)
         return HomographyResult(
-            H=None, status=Status.DEGENERATE, inliers=mask, num_iterations=fit.num_iterations,
-            diagnostics=Diagnostics(message=f"{used}: {exc}", scores=scores))
-    H = H_all if fit.model is None else fit.model
-    r_in = transfer_errors(H, x1[mask], x2[mask])
-    k = int(np.count_nonzero(mask))
-    rms = float(np.sqrt(np.mean(r_in**2)))
-    scores.update(num_inliers=k, inlier_ratio=k / n, rms_transfer_error=rms,
-                  median_transfer_error=float(np.median(r_in)))
-    degenerate = bool(s[7] <= RANK_TOL * s[0])
-    cond = float(s[0] / s[7]) if s[7] > 0 else float("inf")
-    if degenerate:
-        message = (f"{used}: the {k} inliers do not determine H (8th singular value "
-                   f"{s[7]:.2g} of the DLT system ~ 0): collinear or repeated points")
-    elif used == "dlt":
+            H=None, status=final.status, inliers=final.inliers,
+            num_iterations=fit.num_iterations,
+            diagnostics=Diagnostics(message=final.message, configuration=configuration,
+                                    scores=scores, **common))
+    if used == "dlt":
         message = f"dlt: direct fit on all {n} correspondences, RMS transfer error {rms:.3g} px"
     else:
         message = (f"{used}: {k} of {n} correspondences are inliers ({100 * k / n:.1f} %) "
                    f"at {threshold:g} px symmetric transfer error, RMS {rms:.3g} px, "
                    f"{iteration_note(used, fit.num_iterations)}")
-    diagnostics = Diagnostics(message=message, singular_values=s, condition_number=cond,
-                              residual=rms, scores=scores,
-                              configuration="collinear points" if degenerate else None)
-    return HomographyResult(H=None if degenerate else H,
-                            status=Status.DEGENERATE if degenerate else Status.OK,
-                            inliers=mask, num_iterations=fit.num_iterations,
-                            diagnostics=diagnostics)
+    return HomographyResult(H=final.model, status=Status.OK, inliers=final.inliers,
+                            num_iterations=fit.num_iterations,
+                            diagnostics=Diagnostics(message=message, scores=scores, **common))

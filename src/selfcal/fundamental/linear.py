@@ -14,14 +14,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
-from ..validation import as_point_pair, as_vector, choice
+from ..validation import RANK_TOL, as_point_pair, as_vector, choice
 
 __all__ = ["fundamental_7pt", "fundamental_8pt"]
 
 NORMALIZATIONS = ("isotropic", "non-isotropic", "none")
-#: A design matrix whose singular value ``s[k]`` is below this fraction of ``s[0]`` counts as
-#: having rank <= k (exactly degenerate data: duplicated, collinear or coplanar-scene points).
-RANK_TOL = 1e-10
 #: A root of the 7-point cubic counts as real when ``|imag| <= IMAG_TOL * max(1, |real|)``:
 #: a double real root perturbed by rounding splits into a pair with tiny imaginary parts.
 IMAG_TOL = 1e-8

@@ -13,10 +13,21 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.normalization import homogeneous, normalization_transform
 from ..results import Diagnostics, FundamentalResult, Status
-from ..validation import as_count, as_point_pair, as_positive, as_probability, as_rng, choice
+from ..validation import (
+    RANK_TOL,
+    as_count,
+    as_point_pair,
+    as_positive,
+    as_probability,
+    as_rng,
+    choice,
+)
 from ._ransac import (
     RansacOutcome,
     RobustFit,
+    bounding_box,
+    check_float_range,
+    conclude_fit,
     iteration_note,
     resolve_method,
     robust_fit,
@@ -26,7 +37,6 @@ from .errors import sampson_distances
 from .homography import homography_transfer_error, ransac_homography
 from .linear import (
     NORMALIZATIONS,
-    RANK_TOL,
     seven_point_normalized,
     solve_8pt,
 )
@@ -75,6 +85,19 @@ def _plane_hint(x1: np.ndarray, x2: np.ndarray, threshold: float, rng: np.random
     if outcome.residuals is None:
         return None
     return float(np.mean(outcome.residuals < thr))
+
+
+def _random_inlier_probability(x1: np.ndarray, x2: np.ndarray, threshold: float) -> float:
+    """Probability that a uniformly random match is a Sampson inlier of a given F: it must
+    fall in the band of half-width ``sqrt(2) threshold`` around its epipolar line (the
+    Sampson distance is ``d / sqrt(2)`` for a distance ``d`` to the line in images of similar
+    scale), ``alpha = 2 D w / A`` over the bounding box (diameter D, area A) of the points of
+    the larger image; ORSA's ``alpha`` (Moisan and Stival 2004)."""
+    alphas = []
+    for x in (x1, x2):
+        D, A = bounding_box(x)
+        alphas.append(2.0 * D * np.sqrt(2.0) * threshold / A)
+    return float(min(alphas))
 
 
 def _ransac_fundamental(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confidence: float,
@@ -208,6 +231,7 @@ def estimate_fundamental(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     confidence = as_probability(confidence, "confidence")
     max_iterations = as_count(max_iterations, "max_iterations")
     gen = as_rng(rng)
+    check_float_range(x1, x2, threshold)
     used, cv2 = resolve_method(method, "lo-ransac")
     n = len(x1)
 
@@ -240,30 +264,27 @@ def estimate_fundamental(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
         return FundamentalResult(
             F=None, status=fit.status, inliers=fit.inliers, num_iterations=fit.num_iterations,
             diagnostics=Diagnostics(message=fit.message, scores=scores))
-    mask = fit.inliers
-    assert mask is not None
-    try:  # the singular values of the final system tell whether the inliers determine F
-        F_all, s = solve_8pt(x1[mask], x2[mask], normalization)
-    except InputError as exc:
+    final = conclude_fit(
+        fit, method=used, solve=lambda m: solve_8pt(x1[m], x2[m], normalization),
+        residuals=lambda F: sampson_distances(F, x1, x2), rank_index=7, rank_tol=RANK_TOL,
+        what="F", degenerate_because="planar scene, pure rotation or repeated points",
+        alpha=None if used == "8pt" else _random_inlier_probability(x1, x2, threshold),
+        sample_size=SAMPLE_SIZE, models_per_sample=3, num_points=n)
+    mask, k = final.inliers, final.num_inliers
+    scores["log10_false_alarms"] = final.log10_nfa
+    common: dict[str, Any] = {}
+    if final.residuals is not None:
+        rms = float(np.sqrt(np.mean(final.residuals**2)))
+        scores.update(num_inliers=k, inlier_ratio=k / n, rms_sampson_error=rms,
+                      median_sampson_error=float(np.median(final.residuals)))
+        common = {"singular_values": final.singular_values,
+                  "condition_number": final.condition_number, "residual": rms}
+    if final.status != Status.OK:
         return FundamentalResult(
-            F=None, status=Status.DEGENERATE, inliers=mask, num_iterations=fit.num_iterations,
-            diagnostics=Diagnostics(message=f"{used}: {exc}", scores=scores))
-    F = F_all if fit.model is None else fit.model
-    r_in = sampson_distances(F, x1[mask], x2[mask])
-    k = int(np.count_nonzero(mask))
-    rms = float(np.sqrt(np.mean(r_in**2)))
-    scores.update(num_inliers=k, inlier_ratio=k / n, rms_sampson_error=rms,
-                  median_sampson_error=float(np.median(r_in)))
-    cond = float(s[0] / s[7]) if s[7] > 0 else float("inf")
-    common = {"singular_values": s, "condition_number": cond, "residual": rms}
-    if s[7] <= RANK_TOL * s[0]:
-        return FundamentalResult(
-            F=None, status=Status.DEGENERATE, inliers=mask, num_iterations=fit.num_iterations,
-            diagnostics=Diagnostics(
-                message=(f"{used}: the {k} inliers do not determine F (8th singular value "
-                         f"{s[7]:.2g} of the 8-point system ~ 0): planar scene, pure rotation "
-                         "or repeated points"),
-                configuration="rank-deficient 8-point system", scores=scores, **common))
+            F=None, status=final.status, inliers=mask, num_iterations=fit.num_iterations,
+            diagnostics=Diagnostics(message=final.message, configuration=final.configuration,
+                                    scores=scores, **common))
+    F = final.model
     if used == "8pt":
         message = f"8pt: direct fit on all {n} correspondences, RMS Sampson error {rms:.3g} px"
     else:

@@ -1,7 +1,16 @@
 """Geometric primitives: no estimation here. Conventions in :mod:`selfcal.geometry.epipolar`."""
 
+from .conics import (
+    bilinear_row,
+    congruence_rows,
+    kruppa_rows,
+    null_vector,
+    positive_trace,
+    sym_from_vec,
+    vec_from_sym,
+)
 from .epipolar import (
-    cheirality_mask,
+    chirality_mask,
     depths,
     epipoles,
     essential_from_fundamental,
@@ -21,16 +30,28 @@ from .intrinsics import (
     intrinsics_error,
     intrinsics_from_diac,
     intrinsics_from_iac,
+    intrinsics_from_preconditioned,
     is_positive_definite,
     normalize_intrinsics,
     normalize_sl3,
 )
-from .normalization import homogeneous, image_transform, normalization_transform
+from .normalization import (
+    homogeneous,
+    image_transform,
+    normalization_transform,
+    pixel_scale_from_fundamentals,
+    pixel_scale_from_homographies,
+    scale_transform,
+    transform_fundamental,
+    transform_homography,
+)
 from .rotation import axis_angle_from_rotation, hat, rotation_about, rotation_from_axis_angle, vee
 
 __all__ = [
     "axis_angle_from_rotation",
-    "cheirality_mask",
+    "bilinear_row",
+    "chirality_mask",
+    "congruence_rows",
     "depths",
     "diac_from_intrinsics",
     "epipoles",
@@ -47,15 +68,26 @@ __all__ = [
     "intrinsics_error",
     "intrinsics_from_diac",
     "intrinsics_from_iac",
+    "intrinsics_from_preconditioned",
     "is_positive_definite",
+    "kruppa_rows",
     "normalization_transform",
     "normalize_intrinsics",
     "normalize_sl3",
+    "null_vector",
+    "pixel_scale_from_fundamentals",
+    "pixel_scale_from_homographies",
     "poses_from_essential",
+    "positive_trace",
     "projection_matrix",
     "relative_pose_from_essential",
     "rotation_about",
     "rotation_from_axis_angle",
+    "scale_transform",
+    "sym_from_vec",
+    "transform_fundamental",
+    "transform_homography",
     "triangulate_points",
+    "vec_from_sym",
     "vee",
 ]

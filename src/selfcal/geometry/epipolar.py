@@ -1,5 +1,5 @@
 """Two-view primitives: epipoles, F <-> E, F from cameras, poses from E, triangulation and
-cheirality. Conventions: ``x2^T F x1 = 0``; pose ``cam2_from_cam1 = (R, t)`` with
+chirality. Conventions: ``x2^T F x1 = 0``; pose ``cam2_from_cam1 = (R, t)`` with
 ``X2 = R X1 + t``; cameras ``P = K [R | t]``; pixel coordinates."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from .normalization import homogeneous
 from .rotation import hat
 
 __all__ = [
-    "cheirality_mask",
+    "chirality_mask",
     "depths",
     "epipoles",
     "essential_from_fundamental",
@@ -140,8 +140,9 @@ def depths(P: np.ndarray, X: np.ndarray) -> np.ndarray:
     return np.sign(np.linalg.det(M)) * w / np.linalg.norm(M[2])
 
 
-def cheirality_mask(P1: np.ndarray, P2: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Boolean mask of points in front of both cameras (finite, positive depth in each)."""
+def chirality_mask(P1: np.ndarray, P2: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Boolean mask of points in front of both cameras (finite, positive depth in each): the
+    chirality test of Ma et al. Theorem 4 (Hartley 1998)."""
     X = np.asarray(X, dtype=np.float64)
     finite = np.all(np.isfinite(X), axis=1)
     Xf = np.where(finite[:, None], X, 0.0)
@@ -171,7 +172,7 @@ def relative_pose_from_essential(E: np.ndarray, x1: np.ndarray, x2: np.ndarray,
     best = None
     for R, t in poses_from_essential(E):
         P2 = projection_matrix(K2, R, t)
-        mask = cheirality_mask(P1, P2, triangulate_points(P1, P2, x1, x2))
+        mask = chirality_mask(P1, P2, triangulate_points(P1, P2, x1, x2))
         if best is None or mask.sum() > best[2].sum():
             best = (R, t, mask)
     assert best is not None

@@ -21,6 +21,7 @@ __all__ = [
     "intrinsics_error",
     "intrinsics_from_diac",
     "intrinsics_from_iac",
+    "intrinsics_from_preconditioned",
     "is_positive_definite",
     "normalize_intrinsics",
     "normalize_sl3",
@@ -70,6 +71,8 @@ def iac_from_intrinsics(K: np.ndarray) -> np.ndarray:
 def is_positive_definite(S: np.ndarray) -> bool:
     """True when the symmetric part of ``S`` is positive definite."""
     S = np.asarray(S, dtype=np.float64)
+    if not np.all(np.isfinite(S)):
+        return False
     try:
         np.linalg.cholesky(0.5 * (S + S.T))
     except np.linalg.LinAlgError:
@@ -100,6 +103,23 @@ def intrinsics_from_diac(diac: np.ndarray) -> np.ndarray:
             f"{np.array2string(eig, precision=4)}") from None
     K = _FLIP @ L @ _FLIP
     return K / K[2, 2]
+
+
+def intrinsics_from_preconditioned(w: np.ndarray, T: np.ndarray) -> np.ndarray | None:
+    """``K = T^-1 K'`` with ``K' K'^T = w`` (upper Cholesky), or None if ``w`` is not positive
+    definite or ``K`` is not finite.
+
+    ``w`` is a DIAC found in coordinates ``x' = T x`` (a scale-and-shift ``T``, upper
+    triangular); ``K'`` maps back to pixels as ``K = T^-1 K'``, upper triangular again.
+    """
+    if not is_positive_definite(w):
+        return None
+    Kp = intrinsics_from_diac(w)
+    K = np.linalg.solve(T, Kp)
+    if not np.all(np.isfinite(K)) or K[2, 2] == 0:
+        return None
+    K = K / K[2, 2]
+    return K if np.all(np.isfinite(K)) else None
 
 
 def intrinsics_from_iac(iac: np.ndarray) -> np.ndarray:

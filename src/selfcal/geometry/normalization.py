@@ -7,8 +7,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..validation import unit_max
+from .intrinsics import image_center
 
-__all__ = ["homogeneous", "image_transform", "normalization_transform"]
+__all__ = ["homogeneous", "image_transform", "normalization_transform",
+           "pixel_scale_from_fundamentals", "pixel_scale_from_homographies", "scale_transform",
+           "transform_fundamental", "transform_homography"]
 
 
 def homogeneous(x: np.ndarray) -> np.ndarray:
@@ -69,8 +73,74 @@ def image_transform(image_size: tuple[float, float]) -> np.ndarray:
     The preconditioning of every solver that works from F or H alone (no points): a pixel
     transform ``x' = T x`` maps ``K' = T K``, ``F' = T^-T F T^-1`` and ``H' = T H T^-1``.
     """
-    from .intrinsics import image_center
-
     cx, cy = image_center(image_size)
     s = 2.0 / max(float(image_size[0]), float(image_size[1]))
     return np.array([[s, 0.0, -s * cx], [0.0, s, -s * cy], [0.0, 0.0, 1.0]])
+
+
+def scale_transform(L: float) -> np.ndarray:
+    """``T = diag(1/L, 1/L, 1)``: pixel units of typical size ``L`` become ~1."""
+    return np.diag([1.0 / L, 1.0 / L, 1.0])
+
+
+def pixel_scale_from_fundamentals(Fs: np.ndarray) -> float:
+    """Rough pixel scale ``L`` of pixel fundamental matrices (no image size given).
+
+    For ``F = K^-T E K^-1`` with focal length and principal point of size ``L`` pixels the
+    upper-left 2x2 block of F is ~``1/L^2`` of its norm, so ``L ~ sqrt(|F| / |F[:2, :2]|)``
+    (median over the matrices, 1 when undefined). Only used to precondition.
+    """
+    vals = []
+    for F in Fs:
+        F = unit_max(np.asarray(F, dtype=np.float64))
+        top = np.linalg.norm(F[:2, :2])
+        if top > 0:
+            vals.append(np.sqrt(np.linalg.norm(F) / top))
+    L = float(np.median(vals)) if vals else 1.0
+    return L if np.isfinite(L) and 0 < L < 1e150 else 1.0
+
+
+def pixel_scale_from_homographies(Hs: np.ndarray) -> float:
+    """Rough pixel scale ``L`` of pixel homographies ``K R K^-1``: the translation-like
+    entries ``H[:2, 2]`` are ~``L`` and the perspective entries ``H[2, :2]`` ~``1/L`` (in units
+    of ``H[2, 2]``), so ``L ~ sqrt(|H[:2, 2]| / |H[2, :2]|)``; median, 1 when undefined."""
+    vals = []
+    for H in Hs:
+        H = unit_max(np.asarray(H, dtype=np.float64))
+        a = np.linalg.norm(H[:2, 2])
+        b = np.linalg.norm(H[2, :2])
+        if a > 0 and b > 0:
+            vals.append(np.sqrt(a) / np.sqrt(b))
+    L = float(np.median(vals)) if vals else 1.0
+    return L if np.isfinite(L) and 0 < L < 1e150 else 1.0
+
+
+def transform_fundamental(F: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``F' ~ T^-T F T^-1`` (the same pixel transform ``x' = T x`` in both images), unit
+    Frobenius norm.
+
+    F and ``T^-1`` are scaled to unit largest entry first, so any finite scale of F (and any
+    non-singular T) works without overflow. Raises InputError when the transformed matrix is
+    zero or not finite (a transform far outside the range of float64 for this F).
+    """
+    Ti = unit_max(np.linalg.inv(T))
+    Fp = Ti.T @ unit_max(np.asarray(F, dtype=np.float64)) @ Ti
+    return _unit_frobenius(Fp, "F")
+
+
+def transform_homography(H: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``H' ~ T H T^-1`` (the same pixel transform in both images), unit Frobenius norm;
+    scale-free like :func:`transform_fundamental`."""
+    Ti = unit_max(np.linalg.inv(T))
+    Hp = unit_max(T) @ unit_max(np.asarray(H, dtype=np.float64)) @ Ti
+    return _unit_frobenius(Hp, "H")
+
+
+def _unit_frobenius(M: np.ndarray, name: str) -> np.ndarray:
+    M = unit_max(M)
+    n = np.linalg.norm(M)
+    if not np.isfinite(n) or n == 0:
+        raise InputError(f"{name}: the preconditioned matrix is zero or not finite (the "
+                         "image size or pixel scale is outside what float64 can represent "
+                         "for this matrix)")
+    return M / n

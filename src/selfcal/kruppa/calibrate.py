@@ -8,24 +8,27 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import image_center, intrinsics
+from ..geometry import (
+    image_center,
+    image_transform,
+    intrinsics,
+    intrinsics_from_preconditioned,
+    pixel_scale_from_fundamentals,
+    scale_transform,
+    transform_fundamental,
+)
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR
 from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ..validation import (
+    RANK_TOL,
     as_count,
+    as_fundamentals,
     as_intrinsics,
     as_point_pair,
     as_positive,
     as_probability,
     as_rng,
     choice,
-)
-from ._linalg import (
-    image_transform,
-    intrinsics_from_preconditioned,
-    pixel_scale_from_fundamentals,
-    scale_transform,
-    transform_fundamental,
 )
 from .chirality import select_by_chirality
 from .classify import (
@@ -35,7 +38,7 @@ from .classify import (
     classify_from_scores,
     motion_scores,
 )
-from .equations import _check_fundamentals, renormalize_fundamental
+from .equations import renormalize_fundamental
 from .linear import LinearSolution, solve_linear
 from .nonlinear import solve_nonlinear
 
@@ -54,8 +57,6 @@ UNNORMALIZED_CONSTRAINTS = {MotionClass.GENERAL: 2, MotionClass.PARALLEL: 2,
                             MotionClass.PERPENDICULAR: 2,
                             MotionClass.PURE_ROTATION_OR_DEGENERATE: 0}
 
-#: Relative singular-value tolerance of the rank tests (exact data gives ~1e-16).
-RANK_TOL = 1e-10
 #: Fraction of the matches that must be in front of both cameras for a candidate to pass
 #: chirality inside calibrate_kruppa (noise puts the odd point behind the true K; 0.9 was
 #: the best of 1.0, 0.95, 0.9, 0.8 on the Ma protocol, perpendicular 20 deg, 2 px).
@@ -212,7 +213,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     >>> bool(np.allclose(cal.K, trial.K, atol=1e-6))
     True
     """
-    Fs_arr = _check_fundamentals(Fs, min_count=2)
+    Fs_arr = as_fundamentals(Fs, "Fs", min_count=2)
     motion = choice(motion, "motion", _MOTIONS)
     eigenvalue_selection = choice(eigenvalue_selection, "eigenvalue_selection", _SELECTIONS)
     pairs = _check_matches(matches, len(Fs_arr))

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..fundamental import fundamental_8pt
 from ..geometry import relative_pose_from_essential
 from ..results import Calibration, Candidate, Diagnostics, Status
 from ..validation import as_fundamental, as_intrinsics, as_point_pair
@@ -128,8 +129,6 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
     if not 0 < float(min_fraction) <= 1:
         raise InputError(f"min_fraction: expected a number in (0, 1], got {min_fraction!r}")
     if fundamentals is None:
-        from ..fundamental import fundamental_8pt
-
         Fs = [np.asarray(fundamental_8pt(a, b), dtype=np.float64) for a, b in pairs]
     else:
         arr = np.asarray(fundamentals, dtype=np.float64)

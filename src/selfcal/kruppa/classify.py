@@ -6,18 +6,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..geometry import hat
-from ..results import Diagnostics, MotionClass, MotionResult, Status
-from ..validation import as_fundamental, as_positive
-from ._linalg import (
+from ..geometry import (
+    epipoles,
+    hat,
     image_transform,
     pixel_scale_from_fundamentals,
     scale_transform,
     transform_fundamental,
-    unit_left_epipole,
-    unit_right_epipole,
 )
-from .equations import _nonzero_eigenvalues
+from ..results import Diagnostics, MotionClass, MotionResult, Status
+from ..validation import as_fundamental, as_positive
+from .equations import nonzero_eigenvalues
 
 __all__ = ["classify_motion"]
 
@@ -37,12 +36,11 @@ def motion_scores(Fp: np.ndarray) -> dict[str, float]:
     """The scores of :func:`classify_motion` for an already preconditioned F."""
     s = np.linalg.svd(Fp, compute_uv=False)
     sym = 0.5 * (Fp + Fp.T)
-    e1 = unit_right_epipole(Fp)
-    e2 = unit_left_epipole(Fp)
+    e1, e2 = epipoles(Fp)
     y = np.cross(e1, e2)
     epipole_sine = float(np.linalg.norm(y))
     M = Fp.T @ hat(e2)
-    mu1, mu2 = _nonzero_eigenvalues(M)
+    mu1, mu2 = nonzero_eigenvalues(M)
     if epipole_sine > 1e-12:
         y = y / epipole_sine
         My = M @ y

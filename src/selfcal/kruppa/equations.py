@@ -12,47 +12,27 @@ SL(3) normalization of ``A`` fixes what ``lambda`` means (checked numerically in
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import hat
-from ..validation import as_fundamental, as_matrices, choice
-from ._linalg import (
-    bilinear_row,
-    perp_basis,
-    unit_left_epipole,
-    unit_right_epipole,
-    vec_from_sym,
-)
+from ..geometry import epipoles, hat, kruppa_rows, vec_from_sym
+from ..validation import as_fundamental, choice, unit_max
 
-__all__ = ["Renormalization", "kruppa_equations", "renormalize_fundamental"]
+__all__ = ["Renormalization", "kruppa_equations", "kruppa_parts", "nonzero_eigenvalues",
+           "renormalize_fundamental"]
 
 _MOTIONS = ("parallel", "perpendicular")
 
 
-def _kruppa_parts(F: np.ndarray, e: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``P, Q`` (3, 6) with ``P w = U^T F w F^T U`` and ``Q w = U^T e^ w e^T U``.
-
-    ``U = (u1, u2)`` is an orthonormal basis of the plane orthogonal to the unit left epipole
-    ``e``; the three rows are the (1,1), (2,2) and (1,2) entries, i.e. eq. (7) with
-    ``xi_i = F^T u_i`` and ``eta_i = e^T u_i`` (the other entries vanish identically because
-    ``e^T F = 0``).
-    """
-    if e is None:
-        e = unit_left_epipole(F)
-    U = perp_basis(e)
-    xi = U @ F  # rows xi_i^T = u_i^T F
-    eta = U @ hat(e)  # rows eta_i^T = u_i^T e^
-    pairs = ((0, 0), (1, 1), (0, 1))
-    P = np.array([bilinear_row(xi[i], xi[j]) for i, j in pairs])
-    Q = np.array([bilinear_row(eta[i], eta[j]) for i, j in pairs])
-    return P, Q
+def kruppa_parts(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``P, Q`` of :func:`selfcal.geometry.kruppa_rows` for an (unvalidated) F, at F's
+    own left epipole."""
+    return kruppa_rows(F, epipoles(F)[1])
 
 
-def kruppa_equations(F: np.ndarray, normalized: bool = True, scale: float | None = None
+def kruppa_equations(F: np.ndarray, *, normalized: bool = True, scale: float | None = None
                      ) -> np.ndarray:
     """Linear rows of the matrix Kruppa equation in the 6 entries of ``omega^-1 = K K^T``.
 
@@ -84,8 +64,10 @@ def kruppa_equations(F: np.ndarray, normalized: bool = True, scale: float | None
     Raises
     ------
     InputError
-        For a non-finite or non-3x3 F, a zero or non-finite ``scale``, or
-        ``normalized=False`` without ``scale``.
+        For a non-finite or non-3x3 F, a zero or non-finite ``scale``,
+        ``normalized=False`` without ``scale``, or rows that float64 cannot represent
+        (``scale`` some 1e150 times larger or smaller than F's entries; F itself may have any
+        scale: the rows are computed from ``F / max|F|`` and ``scale / max|F|``).
 
     Notes
     -----
@@ -114,21 +96,31 @@ def kruppa_equations(F: np.ndarray, normalized: bool = True, scale: float | None
     True
     """
     F = as_fundamental(F)
-    if np.linalg.norm(F) == 0:
-        raise InputError("F: expected a non-zero matrix")
     if scale is None:
         if not normalized:
             raise InputError("scale: the unnormalized equation (eq. 10) is linear only for a "
                              "given lambda; pass scale= (see renormalize_fundamental)")
         lam = 1.0
     else:
-        lam = float(scale)
+        if isinstance(scale, (bool, np.bool_, complex, np.complexfloating, str)):
+            raise InputError(f"scale: expected a finite non-zero number, got {scale!r}")
+        try:
+            lam = float(scale)
+        except (TypeError, ValueError):
+            raise InputError(f"scale: expected a finite non-zero number, got {scale!r}"
+                             ) from None
         if not np.isfinite(lam) or lam == 0:
             raise InputError(f"scale: expected a finite non-zero number, got {scale!r}")
-    P, Q = _kruppa_parts(F)
-    if normalized:
-        return P / lam**2 - Q
-    return P - lam**2 * Q
+    top = float(np.abs(F).max())
+    P, Q = kruppa_parts(F / top)  # P scales with |F|^2: use F / top and lambda / top
+    with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+        ratio2 = np.float64(lam / top) ** 2
+        rows = P / ratio2 - Q if normalized else top**2 * (P - ratio2 * Q)
+    if not np.all(np.isfinite(rows)):
+        raise InputError(f"scale: lambda = {lam:.3g} for an F whose largest entry is "
+                         f"{top:.3g}: the rows of eq. {9 if normalized else 10} are not "
+                         "representable in float64 (lambda ~ |F| for a fundamental matrix)")
+    return rows
 
 
 @dataclass(frozen=True)
@@ -165,7 +157,7 @@ class Renormalization:
         return [np.asarray(F, dtype=np.float64) / s for s in self.scales]
 
 
-def _nonzero_eigenvalues(M: np.ndarray) -> tuple[complex, complex]:
+def nonzero_eigenvalues(M: np.ndarray) -> tuple[complex, complex]:
     """The two eigenvalues of a 3x3 ``M`` with a known zero eigenvalue (``M e = 0``).
 
     From the characteristic polynomial ``mu (mu^2 - tr(M) mu + c2)`` with ``c2`` the sum of
@@ -248,16 +240,18 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
     """
     F = as_fundamental(F)
     motion = choice(motion, "motion", _MOTIONS)
-    if np.linalg.norm(F) == 0:
-        raise InputError("F: expected a non-zero matrix")
-    e = unit_left_epipole(F)
+    # lambda scales with F: compute it for F / max|F| (no overflow or underflow in the
+    # products) and scale back
+    top = float(np.abs(F).max())
+    F = F / top
+    e = epipoles(F)[1]
     E = hat(e)
     if motion == "parallel":
-        lam2 = float(np.linalg.norm(F.T @ E @ F, 2))
-        return Renormalization("parallel", (float(np.sqrt(lam2)),), (0.0,), e, ())
+        lam = top * float(np.sqrt(np.linalg.norm(F.T @ E @ F, 2)))
+        return Renormalization("parallel", (lam,), (0.0,), e, ())
     M = F.T @ E
-    mus = _nonzero_eigenvalues(M)
-    e1 = unit_right_epipole(F)
+    mus = tuple(top * m for m in nonzero_eigenvalues(M))
+    e1 = epipoles(F)[0]
     y = np.cross(e1, e)
     ny = np.linalg.norm(y)
     nM = np.linalg.norm(M)
@@ -266,7 +260,7 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
     else:
         y /= ny
         My = M @ y
-        horizon = tuple(float(np.linalg.norm(My - mu.real * y) / nM) for mu in mus)
+        horizon = tuple(float(np.linalg.norm(My - mu.real / top * y) / nM) for mu in mus)
     return Renormalization("perpendicular", tuple(_scale_of(m) for m in mus),
                            tuple(float(m.imag) for m in mus), e, horizon)
 
@@ -278,16 +272,9 @@ def kruppa_residuals(F: np.ndarray, w: np.ndarray) -> np.ndarray:
     ``U^T F w F^T U`` and ``U^T e^ w e^T U``: zero exactly when the two are proportional,
     whatever ``lambda`` (both are positive semi-definite for a PD ``w``, so no sign flip).
     """
-    P, Q = _kruppa_parts(F)
+    P, Q = kruppa_parts(unit_max(np.asarray(F, dtype=np.float64)))
     v = vec_from_sym(w)
     weight = np.array([1.0, 1.0, np.sqrt(2.0)])
     a = (P @ v) * weight
     b = (Q @ v) * weight
     return a / np.linalg.norm(a) - b / np.linalg.norm(b)
-
-
-def _check_fundamentals(Fs: Sequence[np.ndarray] | np.ndarray, min_count: int) -> np.ndarray:
-    arr = as_matrices(Fs, "Fs", min_count=min_count)
-    for i, F in enumerate(arr):
-        as_fundamental(F, f"Fs[{i}]")
-    return arr

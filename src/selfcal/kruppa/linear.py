@@ -13,9 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import is_positive_definite
-from ._linalg import null_vector, positive_trace, sym_from_vec
-from .equations import _kruppa_parts
+from ..geometry import is_positive_definite, null_vector, positive_trace, sym_from_vec
+from .equations import kruppa_parts
 
 __all__: list[str] = []
 
@@ -53,7 +52,7 @@ def solve_linear(Fps: Sequence[np.ndarray], scales: Sequence[Sequence[float]],
 
     Returns the solutions (unsorted) and a note on how the combinations were searched.
     """
-    parts = [_kruppa_parts(F) for F in Fps]
+    parts = [kruppa_parts(F) for F in Fps]
     P = [p for p, _ in parts]
     Q = [q for _, q in parts]
     sizes = [len(s) for s in scales]

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from ._linalg import vec_from_sym
-from .equations import _kruppa_parts
+from ..geometry import vec_from_sym
+from .equations import kruppa_parts
 
 __all__: list[str] = []
 
@@ -57,7 +57,7 @@ class KruppaResiduals:
     ``U^T e^ w e^T U``, as (1,1), (2,2), sqrt(2) (1,2) entries) for ``w = K K^T``."""
 
     def __init__(self, Fps: Sequence[np.ndarray]):
-        parts = [_kruppa_parts(F) for F in Fps]
+        parts = [kruppa_parts(F) for F in Fps]
         self.P = np.stack([p for p, _ in parts])  # (n, 3, 6)
         self.Q = np.stack([q for _, q in parts])
 

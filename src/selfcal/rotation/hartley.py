@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..kruppa._linalg import (
+from ..geometry import (
     congruence_rows,
     image_transform,
     intrinsics_from_preconditioned,
@@ -18,12 +18,9 @@ from ..kruppa._linalg import (
     sym_from_vec,
 )
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import as_matrices, as_positive
+from ..validation import RANK_TOL, as_matrices, as_positive
 
 __all__ = ["calibrate_rotating", "rotating_camera_equations"]
-
-#: Relative singular-value tolerance of the rank test (exact data gives ~1e-16).
-RANK_TOL = 1e-10
 
 
 def _sl3(H: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..fundamental import fundamental_8pt, homography_dlt
 from ..validation import as_rng
 from .motions import motion_sequence
 from .scene import Scene
@@ -76,16 +77,12 @@ class MaTrial:
 
     def fundamentals(self, normalization: str = "isotropic") -> list[np.ndarray]:
         """F of each pair by the normalized 8-point algorithm on the noisy observations."""
-        from ..fundamental import fundamental_8pt
-
         obs = self.observations
         return [fundamental_8pt(obs[i], obs[j], normalization=normalization)
                 for i, j in self.pairs]
 
     def homographies(self) -> list[np.ndarray]:
         """H of each pair by the normalized DLT on the noisy observations."""
-        from ..fundamental import homography_dlt
-
         obs = self.observations
         return [homography_dlt(obs[i], obs[j]) for i, j in self.pairs]
 
