@@ -22,6 +22,7 @@ __all__ = [
     "intrinsics_from_diac",
     "intrinsics_from_iac",
     "intrinsics_from_preconditioned",
+    "implausible_intrinsics",
     "is_positive_definite",
     "normalize_intrinsics",
     "normalize_sl3",
@@ -30,6 +31,17 @@ __all__ = [
 #: The prior focal length in units of the longer image side, ``f = 1.2 max(w, h)`` (about a
 #: 45-degree field of view; COLMAP's default). Used only as a start or a declared fallback.
 PRIOR_FOCAL_FACTOR = 1.2
+
+#: Physically plausible pinhole intrinsics (:func:`implausible_intrinsics`): focal lengths
+#: between these multiples of the longer image side (fields of view of ~157 to ~0.6 degrees),
+MIN_FOCAL_FACTOR = 0.1
+MAX_FOCAL_FACTOR = 100.0
+#: aspect ratio fy / fx within [1 / MAX_ASPECT, MAX_ASPECT] (anamorphic lenses reach 2),
+MAX_ASPECT = 3.0
+#: |skew| at most this fraction of the focal length (real sensors: ~0),
+MAX_SKEW = 0.5
+#: and the principal point at most this many longer image sides from the image centre.
+MAX_PRINCIPAL_OFFSET = 1.0
 
 _FLIP = np.eye(3)[::-1]  # exchange matrix J: J L J is upper triangular when L is lower
 
@@ -120,6 +132,46 @@ def intrinsics_from_preconditioned(w: np.ndarray, T: np.ndarray) -> np.ndarray |
         return None
     K = K / K[2, 2]
     return K if np.all(np.isfinite(K)) else None
+
+
+def implausible_intrinsics(K: np.ndarray, image_size: tuple[float, float] | None = None
+                           ) -> str | None:
+    """Why ``K`` cannot be a real pinhole camera, or None when it can.
+
+    The gate every self-calibration result passes before it is returned as OK: equations
+    solved from noise, random or critical data (an orbit, unrelated F) produce a positive
+    definite DIAC whose K has a focal length of a few pixels, an aspect ratio of 100 or a
+    principal point far outside the image. Tested: finite entries, positive focal lengths,
+    aspect ``fy / fx`` within :data:`MAX_ASPECT`, ``|skew| <= MAX_SKEW * f``; with
+    ``image_size`` also ``f`` between :data:`MIN_FOCAL_FACTOR` and :data:`MAX_FOCAL_FACTOR`
+    times the longer side and the principal point within :data:`MAX_PRINCIPAL_OFFSET` longer
+    sides of the centre.
+    """
+    K = np.asarray(K, dtype=np.float64)
+    if not np.all(np.isfinite(K)) or K[2, 2] == 0:
+        return "K is not finite"
+    K = K / K[2, 2]
+    fx, fy, s = K[0, 0], K[1, 1], K[0, 1]
+    if fx <= 0 or fy <= 0:
+        return f"non-positive focal length (fx = {fx:.3g}, fy = {fy:.3g})"
+    if not 1.0 / MAX_ASPECT <= fy / fx <= MAX_ASPECT:
+        return f"aspect ratio fy / fx = {fy / fx:.3g} outside [1/{MAX_ASPECT:g}, {MAX_ASPECT:g}]"
+    f = float(np.sqrt(fx * fy))
+    if abs(s) > MAX_SKEW * f:
+        return f"skew {s:.3g} larger than {MAX_SKEW:g} f (f = {f:.3g})"
+    if image_size is None:
+        return None
+    w, h = as_vector(image_size, "image_size", 2)
+    L = float(max(w, h))
+    if not MIN_FOCAL_FACTOR * L <= f <= MAX_FOCAL_FACTOR * L:
+        return (f"focal length {f:.3g} px outside [{MIN_FOCAL_FACTOR:g}, {MAX_FOCAL_FACTOR:g}] "
+                f"x the longer image side {L:g} px")
+    cx, cy = image_center((w, h))
+    off = float(np.hypot(K[0, 2] - cx, K[1, 2] - cy))
+    if off > MAX_PRINCIPAL_OFFSET * L:
+        return (f"principal point ({K[0, 2]:.4g}, {K[1, 2]:.4g}) is {off / L:.3g} image sides "
+                f"from the centre (> {MAX_PRINCIPAL_OFFSET:g})")
+    return None
 
 
 def intrinsics_from_iac(iac: np.ndarray) -> np.ndarray:

@@ -9,8 +9,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import (
+    epipoles,
     image_center,
     image_transform,
+    implausible_intrinsics,
     intrinsics,
     intrinsics_from_preconditioned,
     pixel_scale_from_fundamentals,
@@ -61,6 +63,42 @@ UNNORMALIZED_CONSTRAINTS = {MotionClass.GENERAL: 2, MotionClass.PARALLEL: 2,
 #: chirality inside calibrate_kruppa (noise puts the odd point behind the true K; 0.9 was
 #: the best of 1.0, 0.95, 0.9, 0.8 on the Ma protocol, perpendicular 20 deg, 2 px).
 CHIRALITY_MIN_FRACTION = 0.9
+#: Rotation axes count as parallel (an orbit: a critical motion sequence, Sturm 1997; Ma et
+#: al. Figure 1) when the second singular value of the stacked unit images of the axes is
+#: below this fraction of the first: perpendicular F have the horizon line ``A^-T u``
+#: through both epipoles, parallel F the epipole ``A u``. Exact orbits give ~1e-15, orbits
+#: with 1 px noise 0.002 - 0.02, the Ma protocol's XY-YZ-ZX 0.95.
+COMMON_AXIS_TOL = 0.05
+
+
+def _common_axis(Fps: list[np.ndarray], classes: list[MotionClass]) -> float | None:
+    """``s2 / s1`` of the stacked axis images when every F is of one special class (the
+    axis image is only comparable within a class without K); None otherwise."""
+    kinds = set(classes)
+    if len(Fps) < 2 or len(kinds) != 1 or not kinds <= {MotionClass.PARALLEL,
+                                                          MotionClass.PERPENDICULAR}:
+        return None
+    rows = []
+    for F in Fps:
+        e1, e2 = epipoles(F)
+        v = np.cross(e1, e2) if classes[0] == MotionClass.PERPENDICULAR else e2
+        n = np.linalg.norm(v)
+        if n < 1e-12:
+            return None
+        rows.append(v / n)
+    s = np.linalg.svd(np.array(rows), compute_uv=False)
+    return float(s[1] / s[0])
+
+
+def _plausible_first(cands: list[Candidate], image_size: Sequence[float] | None,
+                     scores: dict[str, Any]) -> tuple[list[Candidate], str | None]:
+    """Candidates whose K is a possible camera (:func:`implausible_intrinsics`) first, in
+    their order; the reason the best one is refused when none is."""
+    why = [implausible_intrinsics(c.K, image_size) for c in cands]
+    scores["implausible"] = why
+    good = [c for c, w in zip(cands, why) if w is None]
+    bad = [c for c, w in zip(cands, why) if w is not None]
+    return good + bad, (why[0] if cands and not good else None)
 
 
 def _fail(status: Status, message: str, scores: dict[str, Any], method: str,
@@ -155,10 +193,14 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         cannot determine the 5 unknowns (count in the message and in
         ``scores["constraint_count"]``); ``NOT_POSITIVE_DEFINITE`` when no candidate DIAC is
         positive definite; ``DEGENERATE`` when every F is degenerate (pure translation,
-        rotation by pi about the translation, rank < 2) or when excluding the degenerate
-        ones leaves too few constraints; ``NOT_CONVERGED`` when no
-        nonlinear start converged. ``candidates``: every positive-definite candidate with its
-        residual, best first (``info``: eigenvalue choice, scales, or the nonlinear start).
+        rotation by pi about the translation, rank < 2), when excluding the degenerate
+        ones leaves too few constraints, when every rotation axis is parallel (an orbit, a
+        critical motion sequence: ``scores["axis_spread"]`` below :data:`COMMON_AXIS_TOL`),
+        or when no solution is a possible camera
+        (:func:`selfcal.geometry.implausible_intrinsics`, ``scores["implausible"]``: a focal
+        length of a few pixels or an aspect ratio of 10 from unrelated or critical Fs);
+        ``NOT_CONVERGED`` when no nonlinear start converged. ``candidates``: every
+        positive-definite candidate with its residual, best first (``info``: eigenvalue choice, scales, or the nonlinear start).
         ``diagnostics.scores``: ``motion_classes`` and ``classification`` (per F),
         ``excluded``, ``method``, ``reason``, ``constraints_per_F``, ``constraint_count``,
         ``numerical_rank``, ``scale_candidates``, ``imag_parts``, ``horizon_residuals``,
@@ -304,7 +346,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     if linear:
         return _linear(Fu, usable, assumed, T, scores, name, pairs, Fs_arr,
                        eigenvalue_selection, max_combinations, rank_tol,
-                       chirality_min_fraction, excl_note)
+                       chirality_min_fraction, excl_note, image_size)
     return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, n_starts,
                       g, rank_tol, chirality_min_fraction, excl_note,
                       int(max_nfev))
@@ -330,7 +372,16 @@ def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarr
 def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
             T: np.ndarray, scores: dict[str, Any], name: str, pairs: _Pairs,
             Fs_arr: np.ndarray, selection: str, max_combinations: int, rank_tol: float,
-            min_fraction: float, excl_note: str) -> Calibration:
+            min_fraction: float, excl_note: str, image_size: Sequence[float] | None
+            ) -> Calibration:
+    spread = _common_axis(Fu, assumed)
+    scores["axis_spread"] = spread
+    if spread is not None and spread < COMMON_AXIS_TOL:
+        return _fail(Status.DEGENERATE,
+                     f"every rotation axis is parallel to one direction (spread {spread:.2g} "
+                     f"< {COMMON_AXIS_TOL:g} of the {str(assumed[0]).lower()} axis images): an "
+                     "orbit about one axis is a critical motion sequence, K is not "
+                     f"determined (Sturm 1997; Ma et al. Figure 1){excl_note}", scores, name)
     scales, imags, horizon = [], [], []
     for F, c in zip(Fu, assumed):
         kind = "perpendicular" if c == MotionClass.PERPENDICULAR else "parallel"
@@ -366,20 +417,27 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
     scores["non_positive_definite_residuals"] = sorted(
         s.residual for s in sols if not s.positive_definite)
 
-    def to_candidate(s: LinearSolution) -> Candidate:
-        K = intrinsics_from_preconditioned(s.w, T)
-        assert K is not None
+    def to_candidate(s: LinearSolution) -> Candidate | None:
+        K = intrinsics_from_preconditioned(s.w, T)  # None when K overflows float64
+        if K is None:
+            return None
         return Candidate(K=K, residual=s.residual,
                          info={"eigenvalue_choice": list(s.choice), "scales": list(s.scales),
                                "smallest_singular_values": s.singular_values[-2:].tolist(),
                                "horizon": list(s.choice) == horizon_choice})
 
     pd.sort(key=lambda s: s.residual)
-    cands = _rank_with_chirality([to_candidate(s) for s in pd], pairs, Fs_arr, usable,
-                                 min_fraction, scores)
+    built = [c for c in (to_candidate(s) for s in pd) if c is not None]
+    cands = _rank_with_chirality(built, pairs, Fs_arr, usable, min_fraction, scores)
     if selection == "horizon":
         hz = [c for c in cands if c.info["horizon"]]
         cands = hz + [c for c in cands if not c.info["horizon"]]
+    cands, implausible = _plausible_first(cands, image_size, scores)
+    if implausible is not None:
+        return _fail(Status.DEGENERATE,
+                     f"every positive definite solution is physically implausible (best: "
+                     f"{implausible}): the Fs do not describe one camera in a "
+                     f"non-critical motion{excl_note}", scores, name, tuple(cands))
     if not cands:
         best = min(sols, key=lambda s: s.residual)
         return _fail(Status.NOT_POSITIVE_DEFINITE,
@@ -451,6 +509,8 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
     for r in ok:
         K = np.linalg.solve(T, r.K)
         K = K / K[2, 2]
+        if not np.all(np.isfinite(K)):
+            continue
         if any(np.linalg.norm(K - c.K) <= 1e-6 * np.linalg.norm(K) for c in cands):
             continue
         cands.append(Candidate(K=K, residual=r.cost, info={"start": r.start,
@@ -460,6 +520,12 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
                      f"none of the {len(runs)} nonlinear starts converged "
                      f"(statuses {[r.status for r in runs]}){excl_note}", scores, name)
     cands = _rank_with_chirality(cands, pairs, Fs_arr, usable, min_fraction, scores)
+    cands, implausible = _plausible_first(cands, image_size, scores)
+    if implausible is not None:
+        return _fail(Status.DEGENERATE,
+                     f"every converged solution is physically implausible (best: "
+                     f"{implausible}): the Fs do not describe one camera in a "
+                     f"non-critical motion{excl_note}", scores, name, tuple(cands))
     best_run = next(r for r in ok if r.start == cands[0].info["start"])
     sv = best_run.jacobian_singular_values
     rank = int(np.sum(sv > rank_tol**0.5 * sv[0])) if sv.size else 0

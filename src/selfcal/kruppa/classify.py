@@ -73,11 +73,19 @@ def classify_from_scores(scores: dict[str, float], parallel_tol: float,
         return (MotionClass.PURE_ROTATION_OR_DEGENERATE,
                 "F is skew-symmetric (no rotation, or a rotation by pi about the "
                 "translation): its Kruppa equations impose nothing (Comment 2)")
-    if scores["epipole_sine"] < parallel_tol:
+    parallel = scores["epipole_sine"] < parallel_tol
+    perpendicular = bool(scores["horizon_sine"] < perpendicular_tol)  # False for NaN
+    if parallel and perpendicular:
+        # Both tests pass when the epipoles are close: the one passing by the larger margin
+        # wins (an exact perpendicular F with nearby epipoles has horizon sine ~1e-16; a
+        # parallel F has a line e1 x e2 of random direction, so its horizon sine is a coin)
+        parallel = (scores["epipole_sine"] / parallel_tol
+                    <= scores["horizon_sine"] / perpendicular_tol)
+    if parallel:
         return (MotionClass.PARALLEL,
                 f"the epipoles coincide (sine {scores['epipole_sine']:.2e} < {parallel_tol}): "
                 "F^T e^ F is proportional to e^, rotation axis parallel to the translation")
-    if scores["horizon_sine"] < perpendicular_tol:
+    if perpendicular:
         return (MotionClass.PERPENDICULAR,
                 f"the line through both epipoles is a real eigenvector of F^T e^ (sine "
                 f"{scores['horizon_sine']:.2e} < {perpendicular_tol}): rotation axis "
@@ -105,6 +113,8 @@ def classify_motion(F: np.ndarray, *, image_size: Sequence[float] | None = None,
     parallel_tol, perpendicular_tol : float
         Thresholds on ``epipole_sine`` and ``horizon_sine`` (defaults suit noise of a few
         pixels on ~500 px images; exact data gives ~1e-15).
+        When both pass (epipoles close together), the test passed by the larger margin
+        (the smaller score / tolerance) decides.
     degenerate_tol : float
         Threshold on ``singular_value_ratio`` and ``symmetric_fraction``.
 

@@ -10,24 +10,45 @@ from ..errors import InputError
 from ..geometry import (
     congruence_rows,
     image_transform,
+    implausible_intrinsics,
     intrinsics_from_preconditioned,
     null_vector,
     pixel_scale_from_homographies,
     positive_trace,
     scale_transform,
     sym_from_vec,
+    transform_homography,
 )
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import RANK_TOL, as_matrices, as_positive
+from ..validation import RANK_TOL, as_matrices, as_positive, unit_max
 
 __all__ = ["calibrate_rotating", "rotating_camera_equations"]
 
 
-def _sl3(H: np.ndarray) -> np.ndarray:
-    d = np.linalg.det(H)
-    if not np.isfinite(d) or abs(d) < 1e-300:
-        raise InputError("Hs: expected non-singular homographies, got det = 0")
-    return H / np.cbrt(d)
+#: A homography ``H = K R K^-1`` is conjugate to a rotation: the singular values of
+#: ``K^-1 H K / det^(1/3)`` are all 1. The recovered K is refused when one of them differs
+#: from 1 by more than this for some H (measured: 0.009 per pixel of noise on 500 px images
+#: of the Ma protocol; homographies of a camera translating over a plane: 0.02 - 0.6).
+ROTATION_TOL = 0.03
+
+
+def _sl3(H: np.ndarray, name: str = "Hs") -> np.ndarray:
+    """``H / det(H)^(1/3)`` for any finite scale of H (scaled to unit largest entry first)."""
+    H = unit_max(np.asarray(H, dtype=np.float64))
+    s = np.linalg.svd(H, compute_uv=False)
+    if s[0] == 0 or s[2] <= RANK_TOL * s[0]:
+        ratio = s[2] / s[0] if s[0] > 0 else 0.0
+        raise InputError(f"{name}: expected non-singular homographies, got a singular matrix "
+                         f"(s3 / s1 = {ratio:.3g})")
+    return H / np.cbrt(np.linalg.det(H))
+
+
+def rotation_deviation(H: np.ndarray, K: np.ndarray) -> float:
+    """How far ``K^-1 H K`` is from a rotation: ``max(s1 - 1, 1 - s3)`` of its singular values
+    after scaling to ``det = 1`` (0 exactly for ``H = K R K^-1``)."""
+    M = _sl3(np.linalg.solve(K, _sl3(H) @ K), "H")
+    s = np.linalg.svd(M, compute_uv=False)
+    return float(max(s[0] - 1.0, 1.0 - s[2]))
 
 
 def rotating_camera_equations(H: np.ndarray) -> np.ndarray:
@@ -44,7 +65,8 @@ def rotating_camera_equations(H: np.ndarray) -> np.ndarray:
 
 def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
                        image_size: Sequence[float] | None = None,
-                       rank_tol: float = RANK_TOL) -> Calibration:
+                       rank_tol: float = RANK_TOL, rotation_tol: float = ROTATION_TOL
+                       ) -> Calibration:
     """Full intrinsics ``K`` of a camera rotating about its centre, from inter-image
     homographies (Hartley 1997, linear algorithm).
 
@@ -59,6 +81,9 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
         scale-only normalization is estimated from the homographies.
     rank_tol : float
         Relative singular-value tolerance of the rank test.
+    rotation_tol : float
+        Largest accepted :func:`rotation_deviation` of any ``H`` under the recovered K
+        (:data:`ROTATION_TOL`).
 
     Returns
     -------
@@ -67,7 +92,11 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
         ``RANK_DEFICIENT`` when the stacked system has rank < 5 (one rotation axis for
         all homographies, rotations by pi, identities; count in the message);
         ``DEGENERATE`` when every homography is the identity; ``NOT_POSITIVE_DEFINITE`` when
-        the null vector is not a valid DIAC (noise or a translating camera).
+        the null vector is not a valid DIAC (noise or a translating camera);
+        ``DEGENERATE`` also when some H is not conjugate to a rotation under the recovered K
+        (``scores["rotation_deviation"]`` above ``rotation_tol``: the camera translates,
+        e.g. over a planar scene, or the noise is large) or K is not a possible camera
+        (:func:`selfcal.geometry.implausible_intrinsics`).
         ``diagnostics.scores``: ``constraints_per_H`` (rank of each H's rows),
         ``numerical_rank``, ``rotation_angles_deg`` (from ``trace H = 1 + 2 cos(theta)``,
         exact for ``det H = 1``), ``residual`` (``|M w| / |w|``), ``preconditioner``.
@@ -103,14 +132,14 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
     (True, True)
     """
     H = as_matrices(Hs, "Hs", min_count=2)
+    H = np.array([_sl3(h, f"Hs[{i}]") for i, h in enumerate(H)])
     rank_tol = as_positive(rank_tol, "rank_tol")
+    rotation_tol = as_positive(rotation_tol, "rotation_tol")
     if image_size is not None:
         T = image_transform(image_size)
     else:
-        T = scale_transform(pixel_scale_from_homographies(H / H[:, 2:, 2:]
-                                                          if np.all(H[:, 2, 2] != 0) else H))
-    Ti = np.linalg.inv(T)
-    Hp = [_sl3(T @ h @ Ti) for h in H]
+        T = scale_transform(pixel_scale_from_homographies(H))
+    Hp = [_sl3(transform_homography(h, T)) for h in H]
     blocks = [congruence_rows(h) - np.eye(6) for h in Hp]
     per_h = []
     for b in blocks:
@@ -147,7 +176,21 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
                     "the null vector of H w H^T = w is not positive definite (eigenvalues "
                     f"{np.linalg.eigvalsh(w).round(6).tolist()}): noise too large, or the "
                     "camera translates")
-    cand = Candidate(K=K, residual=residual, info={"numerical_rank": rank})
+    Kp = T @ K  # the deviation is computed in the well-scaled preconditioned frame
+    deviation = max(rotation_deviation(h, Kp) for h in Hp)
+    scores["rotation_deviation"] = deviation
+    implausible = implausible_intrinsics(K, image_size)
+    cand = Candidate(K=K, residual=residual, info={"numerical_rank": rank,
+                                                   "rotation_deviation": deviation})
+    if deviation > rotation_tol:
+        return fail(Status.DEGENERATE,
+                    f"the homographies are not conjugate to rotations under the recovered K "
+                    f"(largest deviation of the singular values of K^-1 H K from 1: "
+                    f"{deviation:.3g} > {rotation_tol:g}): the camera translates (a planar "
+                    "scene seen from moving viewpoints) or the noise is too large", (cand,))
+    if implausible is not None:
+        return fail(Status.DEGENERATE, f"the recovered K is not a possible camera "
+                                       f"({implausible})", (cand,))
     msg = (f"Hartley's linear algorithm: {len(H)} homographies, rank {rank}, residual "
            f"{residual:.3g}")
     return Calibration(K=K, status=Status.OK, candidates=(cand,), method=method,
