@@ -200,7 +200,8 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         (:func:`selfcal.geometry.implausible_intrinsics`, ``scores["implausible"]``: a focal
         length of a few pixels or an aspect ratio of 10 from unrelated or critical Fs);
         ``NOT_CONVERGED`` when no nonlinear start converged. ``candidates``: every
-        positive-definite candidate with its residual, best first (``info``: eigenvalue choice, scales, or the nonlinear start).
+        positive-definite candidate with its residual, best first (``info``: eigenvalue
+        choice, scales, or the nonlinear start).
         ``diagnostics.scores``: ``motion_classes`` and ``classification`` (per F),
         ``excluded``, ``method``, ``reason``, ``constraints_per_F``, ``constraint_count``,
         ``numerical_rank``, ``scale_candidates``, ``imag_parts``, ``horizon_residuals``,
