@@ -147,6 +147,11 @@ def as_matrices(a: object, name: str, min_count: int = 1) -> np.ndarray:
     return require_finite(arr, name)
 
 
+#: Largest accepted magnitude of a point coordinate (pixels): products of two coordinates and
+#: a unit-scale matrix (epipolar residuals, squared distances) must stay finite in float64.
+MAX_COORDINATE = 1e100
+
+
 def as_points(a: object, name: str, min_count: int = 1, dim: int = 2) -> np.ndarray:
     """Finite points as an ``(N, dim)`` array; ``(N, dim+1)`` homogeneous input is dehomogenized
     and OpenCV's ``(N, 1, dim)`` layout is accepted."""
@@ -166,7 +171,11 @@ def as_points(a: object, name: str, min_count: int = 1, dim: int = 2) -> np.ndar
         raise InputError(f"{name}: expected an array of shape (N, {dim}), got shape {arr.shape}")
     if arr.shape[0] < min_count:
         raise InputError(f"{name}: expected at least {min_count} points, got {arr.shape[0]}")
-    return require_finite(arr, name)
+    require_finite(arr, name)
+    if arr.size and np.abs(arr).max() > MAX_COORDINATE:
+        raise InputError(f"{name}: expected coordinates below {MAX_COORDINATE:g} in magnitude, "
+                         f"got {np.abs(arr).max():.3g} (their products overflow float64)")
+    return arr
 
 
 def as_point_pair(x1: object, x2: object, min_count: int, dim: int = 2

@@ -16,7 +16,15 @@ from ..geometry import (
     kruppa_rows,
     vec_from_sym,
 )
-from ..validation import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
+from ..validation import (
+    as_float_array,
+    as_fundamental,
+    as_intrinsics,
+    as_matrix,
+    as_positive,
+    choice,
+    unit_max,
+)
 
 __all__ = ["ConstraintCount", "count_kruppa_constraints", "lyapunov_kernel_dimension"]
 
@@ -71,7 +79,8 @@ class ConstraintCount:
 
 
 def _calibrated(F: np.ndarray, K: np.ndarray) -> np.ndarray:
-    E = K.T @ F @ K
+    E = K.T @ unit_max(F) @ K  # any scale of F: no overflow or underflow
+    E = unit_max(E)
     return E / np.linalg.norm(E)
 
 
@@ -143,7 +152,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     >>> count_kruppa_constraints(F, trial.K).count
     2
     """
-    arr = np.asarray(F, dtype=np.float64)
+    arr = as_float_array(F, "F")
     if arr.ndim not in (2, 3) or arr.size == 0:
         raise InputError(f"F: expected a (3, 3) or (N, 3, 3) array, got shape {arr.shape}")
     Fs = [as_fundamental(arr, "F")] if arr.ndim == 2 else [

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.normalization import homogeneous
-from ..validation import as_matrix, as_point_pair
+from ..validation import as_matrix, as_point_pair, unit_max
 
 __all__ = ["sampson_error", "symmetric_epipolar_error"]
 
@@ -47,7 +47,7 @@ def _nonzero(F: object) -> np.ndarray:
     if not A.any():
         raise InputError("F: expected a non-zero matrix, got zeros (every match would look "
                          "exact)")
-    return A
+    return unit_max(A)  # both measures are scale-free in F: no overflow for any scale
 
 
 def sampson_error(F: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ from ..validation import (
     as_probability,
     as_rng,
     choice,
+    unit_max,
 )
 from ._ransac import (
     RansacOutcome,
@@ -189,7 +190,7 @@ def homography_transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> 
     >>> homography_transfer_error(H, [[0.0, 0.0]], [[5.0, 3.0]])  # sqrt(3^2 + 3^2)
     array([4.24264069])
     """
-    H = as_matrix(H, "H")
+    H = unit_max(as_matrix(H, "H"))  # the transfer error is scale-free in H
     cond = np.linalg.cond(H)
     if not np.isfinite(cond) or cond > 1e14:
         raise InputError(

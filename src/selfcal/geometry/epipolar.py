@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..validation import as_matrix, as_point_pair
+from ..validation import as_float_array, as_matrix, as_point_pair, as_vector
 from .normalization import homogeneous
 from .rotation import hat
 
@@ -56,7 +56,7 @@ def fundamental_from_essential(E: np.ndarray, K1: np.ndarray, K2: np.ndarray) ->
 def fundamental_from_pose(K1: np.ndarray, K2: np.ndarray, R: np.ndarray, t: np.ndarray
                           ) -> np.ndarray:
     """``F = K2^-T [t]_x R K1^-1`` for ``X2 = R X1 + t``, scaled to unit Frobenius norm."""
-    E = hat(np.asarray(t, dtype=np.float64)) @ as_matrix(R, "R")
+    E = hat(as_vector(t, "t", 3)) @ as_matrix(R, "R")
     F = fundamental_from_essential(E, K1, K2)
     n = np.linalg.norm(F)
     if n == 0:
@@ -69,7 +69,7 @@ def projection_matrix(K: np.ndarray, R: np.ndarray | None = None,
     """``P = K [R | t]`` (identity pose by default)."""
     K = as_matrix(K, "K")
     R = np.eye(3) if R is None else as_matrix(R, "R")
-    t = np.zeros(3) if t is None else np.asarray(t, dtype=np.float64).reshape(3)
+    t = np.zeros(3) if t is None else as_vector(t, "t", 3)
     return K @ np.hstack([R, t[:, None]])
 
 
@@ -134,7 +134,9 @@ def depths(P: np.ndarray, X: np.ndarray) -> np.ndarray:
     positive exactly for points in front of the camera, whatever the scale and sign of P.
     """
     P = as_matrix(P, "P", (3, 4))
-    X = np.asarray(X, dtype=np.float64)
+    X = as_float_array(X, "X")
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise InputError(f"X: expected an array of shape (N, 3), got shape {X.shape}")
     M = P[:, :3]
     w = homogeneous(X) @ P[2]
     return np.sign(np.linalg.det(M)) * w / np.linalg.norm(M[2])
@@ -143,7 +145,9 @@ def depths(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 def chirality_mask(P1: np.ndarray, P2: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Boolean mask of points in front of both cameras (finite, positive depth in each): the
     chirality test of Ma et al. Theorem 4 (Hartley 1998)."""
-    X = np.asarray(X, dtype=np.float64)
+    X = as_float_array(X, "X")
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise InputError(f"X: expected an array of shape (N, 3), got shape {X.shape}")
     finite = np.all(np.isfinite(X), axis=1)
     Xf = np.where(finite[:, None], X, 0.0)
     return finite & (depths(P1, Xf) > 0) & (depths(P2, Xf) > 0)

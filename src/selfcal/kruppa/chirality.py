@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..fundamental import fundamental_8pt
 from ..geometry import relative_pose_from_essential
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import as_fundamental, as_intrinsics, as_point_pair
+from ..validation import as_float_array, as_fundamental, as_intrinsics, as_point_pair
 
 __all__ = ["select_by_chirality"]
 
@@ -129,9 +129,12 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
     if not 0 < float(min_fraction) <= 1:
         raise InputError(f"min_fraction: expected a number in (0, 1], got {min_fraction!r}")
     if fundamentals is None:
-        Fs = [np.asarray(fundamental_8pt(a, b), dtype=np.float64) for a, b in pairs]
+        Fs = [fundamental_8pt(a, b) for a, b in pairs]
     else:
-        arr = np.asarray(fundamentals, dtype=np.float64)
+        arr = as_float_array(fundamentals, "fundamentals")
+        if arr.ndim not in (2, 3):
+            raise InputError("fundamentals: expected a (3, 3) array or a sequence of them, got "
+                             f"shape {arr.shape}")
         Fs = [as_fundamental(f, "fundamentals") for f in (arr[None] if arr.ndim == 2 else arr)]
     if len(Fs) != len(pairs):
         raise InputError(f"fundamentals: expected one F per image pair ({len(pairs)}), got "

@@ -20,7 +20,7 @@ from ..geometry import (
     transform_homography,
 )
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import RANK_TOL, as_matrices, as_positive, unit_max
+from ..validation import RANK_TOL, as_matrices, as_matrix, as_positive, unit_max
 
 __all__ = ["calibrate_rotating", "rotating_camera_equations"]
 
@@ -59,7 +59,7 @@ def rotating_camera_equations(H: np.ndarray) -> np.ndarray:
     a generic rotation, 2 for a rotation by pi and 0 for the identity (Ma et al. Lemma 2,
     with ``C^T = H``).
     """
-    Hn = _sl3(np.asarray(H, dtype=np.float64))
+    Hn = _sl3(as_matrix(H, "H"), "H")
     return congruence_rows(Hn) - np.eye(6)
 
 
