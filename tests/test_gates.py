@@ -47,9 +47,9 @@ def _no_warnings():
 
 def _perpendicular_1200():
     K = intrinsics(1200.0, (249.5, 249.5))
-    scene = motion_sequence(parse_motion_code("XY-YZ-ZX"), 10.0, 1.0, 0, K=K, n_points=20,
+    scene = motion_sequence(parse_motion_code("XY-YZ-ZX"), 10.0, 1.0, 0, K=K, num_points=20,
                             image_size=(500, 500))
-    return K, [scene.fundamental(0, k) for k in range(1, scene.n_views)]
+    return K, [scene.fundamental(0, k) for k in range(1, scene.num_views)]
 
 
 def test_exact_perpendicular_with_close_epipoles_is_perpendicular():
@@ -157,7 +157,7 @@ def test_random_matches_give_no_fundamental_or_homography(method, seed):
 
 
 def test_a_real_model_among_many_outliers_is_still_significant():
-    scene = general_motion(0, n_points=100)
+    scene = general_motion(0, num_points=100)
     g = np.random.default_rng(0)
     x1 = np.r_[add_noise(scene.project(0), 0.5, g), g.uniform([0, 0], [640, 480], (300, 2))]
     x2 = np.r_[add_noise(scene.project(1), 0.5, g), g.uniform([0, 0], [640, 480], (300, 2))]
@@ -292,7 +292,7 @@ def test_singular_homography_is_input_error():
 
 @pytest.fixture(scope="module")
 def matches():
-    scene = general_motion(0, n_points=50)
+    scene = general_motion(0, num_points=50)
     return scene.project(0), scene.project(1)
 
 

@@ -38,7 +38,7 @@ def _general_Fs(rng, K=K_GENERAL, n=3, angle=25.0):
     return [scene.fundamental(0, k) for k in range(1, n + 1)], scene
 
 
-def _orbit(axes, centre, angle=20.0, K=None, n_points=40, rng=0):
+def _orbit(axes, centre, angle=20.0, K=None, num_points=40, rng=0):
     """Views 1.. rotate about axes through ``centre`` (orbital: rotation axis perpendicular
     to the translation); returns the scene and its pairwise Fs."""
     K = intrinsics(250.0, (250.0, 250.0)) if K is None else K
@@ -47,7 +47,7 @@ def _orbit(axes, centre, angle=20.0, K=None, n_points=40, rng=0):
         R = rotation_about(a, np.radians(angle))
         poses.append((R, (np.eye(3) - R) @ centre))
     g = np.random.default_rng(rng)
-    X = centre + g.uniform(-50, 50, size=(n_points, 3))
+    X = centre + g.uniform(-50, 50, size=(num_points, 3))
     return Scene(points=X, Ks=(K,) * len(poses), rotations=tuple(p[0] for p in poses),
                  translations=tuple(p[1] for p in poses), image_size=IMAGE)
 
@@ -75,9 +75,9 @@ def test_perpendicular_exact(code, angle):
                                    image_size=IMAGE)
     assert cal and _err(trial.K, cal.K) < K_TOL
     d = cal.diagnostics
-    assert d["n_combinations"] == 8  # 2^3 eigenvalue choices (Comment 3)
-    assert 1 <= d["n_positive_definite"] <= 8
-    assert len(cal.candidates) == d["n_positive_definite"]
+    assert d["num_combinations"] == 8  # 2^3 eigenvalue choices (Comment 3)
+    assert 1 <= d["num_positive_definite"] <= 8
+    assert len(cal.candidates) == d["num_positive_definite"]
     # only the true combination solves the equations exactly (Theorem 1)
     assert cal.candidates[0].residual < 1e-12
     assert all(c.residual > 1e-6 for c in cal.candidates[1:])
@@ -104,14 +104,14 @@ def test_mixed_parallel_and_perpendicular_exact():
     assert cal.diagnostics["method"] == "linear-mixed"
     assert cal.diagnostics["motion_classes"] == ["PARALLEL", "PERPENDICULAR",
                                                  "PERPENDICULAR", "PARALLEL"]
-    assert cal.diagnostics["n_combinations"] == 4
+    assert cal.diagnostics["num_combinations"] == 4
     assert _err(trial.K, cal.K) < K_TOL
 
 
 def test_general_motion_nonlinear_from_perturbed_start(rng):
     Fs, _ = _general_Fs(rng)
     K0 = K_GENERAL * np.array([[1.15, 0, 1.08], [0, 0.9, 0.93], [0, 0, 1]])
-    cal = selfcal.calibrate_kruppa(Fs, "general", image_size=(640, 480), K0=K0, n_starts=0)
+    cal = selfcal.calibrate_kruppa(Fs, "general", image_size=(640, 480), K0=K0, num_starts=0)
     assert cal and _err(K_GENERAL, cal.K) < K_TOL
     d = cal.diagnostics
     assert d["method"] == "nonlinear" and d["converged"]
@@ -139,7 +139,7 @@ def test_greedy_search_when_too_many_combinations():
     cal = selfcal.calibrate_kruppa(trial.exact_fundamentals(), "perpendicular",
                                    image_size=IMAGE, max_combinations=4)
     assert "greedy" in cal.diagnostics["combinations_note"]
-    assert cal.diagnostics["n_combinations"] < 16
+    assert cal.diagnostics["num_combinations"] < 16
     assert _err(trial.K, cal.K) < K_TOL
 
 
@@ -253,7 +253,7 @@ def test_not_positive_definite():
     Fs = [scene.fundamental(0, k) for k in (1, 2, 3)]
     cal = selfcal.calibrate_kruppa(Fs, "perpendicular", image_size=(640, 480))
     assert cal.status == Status.NOT_POSITIVE_DEFINITE and cal.K is None
-    assert cal.diagnostics["n_positive_definite"] == 0 and cal.candidates == ()
+    assert cal.diagnostics["num_positive_definite"] == 0 and cal.candidates == ()
     assert "positive definite" in cal.diagnostics.message
 
 
@@ -270,7 +270,7 @@ def test_not_converged(rng):
 def test_theorem4_wrong_kruppa_solutions_put_points_behind():
     """Two parallel motions leave a one-parameter family of exact Kruppa solutions; far
     members push a plane through the point cloud (points behind), near ones do not."""
-    trial = ma_protocol("XX-YY-ZZ", 20.0, rng=0, n_points=200)
+    trial = ma_protocol("XX-YY-ZZ", 20.0, rng=0, num_points=200)
     Fs = trial.exact_fundamentals()[:2]
     obs = trial.observations
     T = image_transform(IMAGE)
@@ -294,18 +294,18 @@ def test_theorem4_wrong_kruppa_solutions_put_points_behind():
         cands.append(Kc / Kc[2, 2])
     res = selfcal.select_by_chirality(cands, [obs[0], obs[0]], [obs[1], obs[2]], Fs)
     assert res and _err(trial.K, res.K) < K_TOL
-    behind = res.diagnostics["n_behind"]
+    behind = res.diagnostics["num_behind"]
     assert behind[0] == 0 and behind[1] > 10 and behind[2] > 10
     assert behind[3] == 0  # Comment 4: its plane N misses the points: not rejected
     assert res.diagnostics["passes"] == [True, False, False, True]
 
 
 def test_select_by_chirality_none_pass_is_a_status():
-    trial = ma_protocol("XX-YY-ZZ", 20.0, rng=0, n_points=200)
+    trial = ma_protocol("XX-YY-ZZ", 20.0, rng=0, num_points=200)
     obs, F = trial.observations, trial.exact_fundamentals()[1]
     bad = trial.K * np.array([[1.0], [0.2], [1.0]])
     res = selfcal.select_by_chirality([bad], obs[0], obs[2], F)
-    if res.candidates[0].info["n_behind"] == 0:
+    if res.candidates[0].info["num_behind"] == 0:
         pytest.fail("expected the distorted K to put points behind")
     assert res.status == Status.DEGENERATE and res.K is None and not res
 
@@ -318,7 +318,7 @@ def test_calibrate_with_matches_ranks_by_chirality():
                                    matches=matches)
     assert _err(trial.K, cal.K) < K_TOL
     best = cal.candidates[0]
-    assert best.info["n_behind"] == 0 and best.info["passes"]
+    assert best.info["num_behind"] == 0 and best.info["passes"]
     assert "chirality" in cal.diagnostics.scores
 
 
@@ -326,7 +326,7 @@ def test_select_by_chirality_estimates_F_when_not_given():
     trial = ma_protocol("XY-YZ-ZX", 30.0, rng=22)
     obs = trial.observations
     res = selfcal.select_by_chirality([trial.K], obs[0], obs[1])
-    assert res and res.candidates[0].info["n_behind"] == 0
+    assert res and res.candidates[0].info["num_behind"] == 0
 
 
 # -- input validation ---------------------------------------------------------------------

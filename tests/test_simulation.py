@@ -50,7 +50,7 @@ def test_general_motion_is_visible_and_in_no_special_relation(rng):
 def test_ma_protocol_follows_the_paper(rng):
     trial = ma_protocol("XY-YZ-ZX", angle_deg=20, tr_ratio=1.0, noise=0.0, rng=rng)
     s = trial.scene
-    assert s.image_size == (500, 500) and s.n_points == 20 and s.n_views == 4
+    assert s.image_size == (500, 500) and s.num_points == 20 and s.num_views == 4
     assert np.array_equal(trial.K, MA_INTRINSICS)
     z = s.depths(0)
     assert (z >= 100).all() and (z <= 400).all()
@@ -67,13 +67,13 @@ def test_ma_protocol_follows_the_paper(rng):
     for k in range(1, 4):
         assert np.isclose(abs(_axis_dot_translation(par, 0, k)), 1.0)
     rot = ma_protocol("X-Y", tr_ratio=0.0, rng=rng).scene
-    assert rot.n_views == 3 and all(np.all(t == 0) for t in rot.translations)
+    assert rot.num_views == 3 and all(np.all(t == 0) for t in rot.translations)
     moving = ma_protocol("X-Y", tr_ratio=0.5, rng=rng).scene
     assert np.isclose(np.linalg.norm(moving.translations[1]), 0.5 * expected_t)
 
 
 def test_ma_protocol_noise_level(rng):
-    trial = ma_protocol("XX-YY-ZZ", noise=2.0, rng=rng, n_points=5000)
+    trial = ma_protocol("XX-YY-ZZ", noise=2.0, rng=rng, num_points=5000)
     resid = np.concatenate([o - trial.scene.project(i) for i, o in enumerate(trial.observations)])
     assert abs(resid.std() - 2.0) < 0.05 and abs(resid.mean()) < 0.05
 

@@ -56,7 +56,7 @@ class ConstraintCount:
         Normalized (eq. 9) or unnormalized (eq. 8/10) equations.
     form : str
         ``"linear"`` (normalized), ``"scale"`` or ``"ratio"`` (unnormalized).
-    n_fundamentals : int
+    num_fundamentals : int
     residual : float
         Largest relative residual of the normalized equation at the given calibration
         (~1e-15 when the calibration really is the solution; otherwise the count is not a
@@ -68,7 +68,7 @@ class ConstraintCount:
     tolerance: float
     normalized: bool
     form: str
-    n_fundamentals: int
+    num_fundamentals: int
     residual: float
 
     def __int__(self) -> int:
@@ -205,7 +205,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     ref = max(float(ref), float(s[0]) if s.size else 0.0)
     rank = int(np.sum(s > tol * ref)) if ref > 0 else 0
     return ConstraintCount(count=rank - minus, singular_values=s, tolerance=tol,
-                           normalized=bool(normalized), form=used, n_fundamentals=n,
+                           normalized=bool(normalized), form=used, num_fundamentals=n,
                            residual=residual)
 
 

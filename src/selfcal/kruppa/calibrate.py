@@ -129,7 +129,7 @@ def _check_matches(matches: object, n: int) -> list[tuple[np.ndarray, np.ndarray
 def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto", *,
                      image_size: Sequence[float] | None = None,
                      matches: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
-                     K0: np.ndarray | None = None, n_starts: int = 6, max_nfev: int = 2000,
+                     K0: np.ndarray | None = None, num_starts: int = 6, max_nfev: int = 2000,
                      rng: np.random.Generator | int | None = 0,
                      eigenvalue_selection: str = "enumerate", max_combinations: int = 4096,
                      rank_tol: float = RANK_TOL, parallel_tol: float = PARALLEL_TOL,
@@ -162,7 +162,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         (:func:`select_by_chirality`: those that pass come first), residual second.
     K0 : (3, 3) array, optional
         An extra start for the nonlinear solver.
-    n_starts : int
+    num_starts : int
         Random perturbations of the deterministic starts tried by the nonlinear solver.
     max_nfev : int
         Residual evaluations allowed per nonlinear start (``least_squares``' ``max_nfev``).
@@ -205,7 +205,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         ``diagnostics.scores``: ``motion_classes`` and ``classification`` (per F),
         ``excluded``, ``method``, ``reason``, ``constraints_per_F``, ``constraint_count``,
         ``numerical_rank``, ``scale_candidates``, ``imag_parts``, ``horizon_residuals``,
-        ``eigenvalue_choice``, ``scales``, ``n_combinations``, ``n_positive_definite``,
+        ``eigenvalue_choice``, ``scales``, ``num_combinations``, ``num_positive_definite``,
         ``combinations_note``, ``preconditioner``; for the nonlinear method ``starts``
         (name, least_squares status, cost, evaluations, converged, and ``singular_K`` when
         the run ended on a singular DIAC, which the scale-free residuals also accept) and
@@ -233,7 +233,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     ``U^T F w F^T U`` and ``U^T e^ w e^T U`` normalized to unit length must agree; the 5
     parameters of ``K'`` are fitted by Levenberg-Marquardt from the linear parallel-case
     estimate (close for small angles between axis and translation, Figure 10), ``K0``, the
-    prior, and ``n_starts`` perturbations; the lowest-cost converged run wins. Each F gives
+    prior, and ``num_starts`` perturbations; the lowest-cost converged run wins. Each F gives
     2 constraints, so at least 3 are needed.
 
     Degenerate: a skew-symmetric F (pure translation, or rotation by pi about the
@@ -262,8 +262,9 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     pairs = _check_matches(matches, len(Fs_arr))
     if K0 is not None:
         K0 = as_intrinsics(K0, "K0")
-    if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) or n_starts < 0:
-        raise InputError(f"n_starts: expected a whole number >= 0, got {n_starts!r}")
+    if (isinstance(num_starts, bool) or not isinstance(num_starts, (int, np.integer))
+            or num_starts < 0):
+        raise InputError(f"num_starts: expected a whole number >= 0, got {num_starts!r}")
     max_nfev = as_count(max_nfev, "max_nfev")
     chirality_min_fraction = as_probability(chirality_min_fraction, "chirality_min_fraction",
                                             closed=True)
@@ -348,7 +349,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         return _linear(Fu, usable, assumed, T, scores, name, pairs, Fs_arr,
                        eigenvalue_selection, max_combinations, rank_tol,
                        chirality_min_fraction, excl_note, image_size)
-    return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, n_starts,
+    return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, num_starts,
                       g, rank_tol, chirality_min_fraction, excl_note,
                       int(max_nfev))
 
@@ -365,7 +366,7 @@ def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarr
                               [pairs[i][1] for i in usable], [Fs_arr[i] for i in usable],
                               min_fraction=min_fraction)
     scores["chirality"] = {"message": sel.diagnostics.message,
-                           "n_behind": [c.info["n_behind"] for c in sel.candidates],
+                           "num_behind": [c.info["num_behind"] for c in sel.candidates],
                            "passes": [c.info["passes"] for c in sel.candidates]}
     return list(sel.candidates)
 
@@ -397,10 +398,10 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
                       for h in horizon]
     sols, note = solve_linear(Fu, scales, max_combinations)
     scores.update(scale_candidates=scales, imag_parts=imags, horizon_residuals=horizon,
-                  horizon_choice=horizon_choice, n_combinations=len(sols),
+                  horizon_choice=horizon_choice, num_combinations=len(sols),
                   combinations_note=note, eigenvalue_selection=selection)
     pd = [s for s in sols if s.positive_definite]
-    scores["n_positive_definite"] = len(pd)
+    scores["num_positive_definite"] = len(pd)
     # Rank first: the exact eigenvalue combination of a critical motion set has a null space
     # of dimension > 1 whose SVD vector is an arbitrary (often indefinite) member.
     exact = min(sols, key=lambda s: s.residual)
@@ -470,7 +471,7 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
 
 def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
                scores: dict[str, Any], name: str, pairs: _Pairs, Fs_arr: np.ndarray,
-               image_size: Sequence[float] | None, K0: np.ndarray | None, n_starts: int,
+               image_size: Sequence[float] | None, K0: np.ndarray | None, num_starts: int,
                g: np.random.Generator, rank_tol: float, min_fraction: float, excl_note: str,
                max_nfev: int) -> Calibration:
     starts: list[tuple[str, np.ndarray]] = []
@@ -491,7 +492,7 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
         Kprior = np.eye(3)  # preconditioned units: f ~ the estimated pixel scale
     starts.append(("prior", Kprior / Kprior[2, 2]))
     base = [K for _, K in starts]
-    for k in range(int(n_starts)):
+    for k in range(int(num_starts)):
         Kb = base[k % len(base)]
         f = 0.5 * (Kb[0, 0] + Kb[1, 1])
         p = Kb.copy()

@@ -50,7 +50,8 @@ def _essential(F: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 def chirality_counts(K: np.ndarray, Fs: Sequence[np.ndarray],
                      pairs: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[tuple[int, int]]:
-    """Per image pair ``(n_in_front, n_behind)`` for the best of the four poses of ``K^T F K``."""
+    """Per image pair ``(num_in_front, num_behind)`` for the best of the four poses of
+    ``K^T F K``."""
     out = []
     for F, (a, b) in zip(Fs, pairs):
         _, _, mask = relative_pose_from_essential(_essential(F, K), a, b, K, K)
@@ -90,10 +91,10 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
     Calibration
         ``candidates`` sorted: passing first, then by residual (then points behind), each
         with ``info`` extended by
-        ``n_in_front``, ``n_behind``, ``behind_per_pair`` and ``passes``; ``K`` is the first
+        ``num_in_front``, ``num_behind``, ``behind_per_pair`` and ``passes``; ``K`` is the first
         candidate when it passes. ``status`` OK, or DEGENERATE when no candidate passes
         (``K`` None). ``diagnostics.scores`` holds the counts of every candidate in input
-        order (``n_behind``, ``n_in_front``, ``passes``).
+        order (``num_behind``, ``num_in_front``, ``passes``).
 
     Raises
     ------
@@ -121,7 +122,7 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
     >>> x1 = [obs[0]] * 3
     >>> x2 = [obs[k] for k in (1, 2, 3)]
     >>> res = select_by_chirality([trial.K, trial.K * [[1.3], [1.3], [1]]], x1, x2, Fs)
-    >>> res.candidates[0].info["n_behind"]
+    >>> res.candidates[0].info["num_behind"]
     0
     """
     cands = _as_candidates(candidates)
@@ -145,29 +146,29 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
         counts = chirality_counts(c.K, Fs, pairs)
         behind = sum(b for _, b in counts)
         info = dict(c.info)
-        info.update(n_in_front=total - behind, n_behind=behind,
+        info.update(num_in_front=total - behind, num_behind=behind,
                     behind_per_pair=[b for _, b in counts],
                     passes=bool(total - behind >= min_fraction * total - 1e-9))
         annotated.append(Candidate(K=c.K, residual=c.residual, info=info))
     order = sorted(range(len(annotated)), key=lambda i: (
         not annotated[i].info["passes"],
         annotated[i].residual if np.isfinite(annotated[i].residual) else np.inf,
-        annotated[i].info["n_behind"]))
+        annotated[i].info["num_behind"]))
     ranked = tuple(annotated[i] for i in order)
     best = ranked[0]
-    scores = {"n_behind": [a.info["n_behind"] for a in annotated],
-              "n_in_front": [a.info["n_in_front"] for a in annotated],
-              "passes": [a.info["passes"] for a in annotated], "n_points": total,
+    scores = {"num_behind": [a.info["num_behind"] for a in annotated],
+              "num_in_front": [a.info["num_in_front"] for a in annotated],
+              "passes": [a.info["passes"] for a in annotated], "num_points": total,
               "order": order}
     n_pass = sum(a.info["passes"] for a in annotated)
     if best.info["passes"]:
         msg = (f"{n_pass} of {len(annotated)} candidates put at least {min_fraction:.0%} of "
                f"the {total} points in front of both cameras; best has "
-               f"{best.info['n_behind']} behind")
+               f"{best.info['num_behind']} behind")
         return Calibration(K=best.K, status=Status.OK, candidates=ranked, method="chirality",
                            diagnostics=Diagnostics(message=msg, scores=scores))
     msg = (f"no candidate puts {min_fraction:.0%} of the {total} points in front of both "
-           f"cameras (fewest behind: {best.info['n_behind']}); Theorem 4 rejects them all")
+           f"cameras (fewest behind: {best.info['num_behind']}); Theorem 4 rejects them all")
     return Calibration(K=None, status=Status.DEGENERATE, candidates=ranked, method="chirality",
                        diagnostics=Diagnostics(message=msg, configuration="chirality",
                                                scores=scores))

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import intrinsics, rotation_about, rotation_from_axis_angle
 from ..validation import as_rng, as_vector
+from ._renamed import old_count_keywords
 from .scene import Scene
 
 __all__ = [
@@ -107,7 +108,8 @@ def _scene(points, Ks, poses, image_size, name) -> Scene:
                  image_size=tuple(image_size), name=name)
 
 
-def general_motion(rng: np.random.Generator | int | None = None, *, n_points: int = 100,
+@old_count_keywords
+def general_motion(rng: np.random.Generator | int | None = None, *, num_points: int = 100,
                    K1: np.ndarray | None = None, K2: np.ndarray | None = None,
                    focal: float = 800.0, image_size: tuple[int, int] = (640, 480),
                    depth_range: tuple[float, float] = (4.0, 8.0),
@@ -119,7 +121,7 @@ def general_motion(rng: np.random.Generator | int | None = None, *, n_points: in
     g = as_rng(rng)
     K1 = _default_K(K1, image_size, focal)
     K2 = K1 if K2 is None else np.asarray(K2, dtype=np.float64)
-    X = points_in_view(K1, image_size, n_points, depth_range, g, margin=10)
+    X = points_in_view(K1, image_size, num_points, depth_range, g, margin=10)
     centre = np.array([0.0, 0.0, np.mean(depth_range)])
     d = g.normal(size=3)
     d[2] *= 0.5  # mostly sideways, as hand-held photos are
@@ -130,9 +132,10 @@ def general_motion(rng: np.random.Generator | int | None = None, *, n_points: in
     return _scene(X, [K1, K2], [(np.eye(3), np.zeros(3)), (R2, t2)], image_size, "general")
 
 
+@old_count_keywords
 def motion_sequence(motions: Sequence[tuple[object, object]], angle_deg: float,
                     tr_ratio: float, rng: np.random.Generator | int | None = None, *,
-                    K: np.ndarray | None = None, n_points: int = 20,
+                    K: np.ndarray | None = None, num_points: int = 20,
                     image_size: tuple[int, int] = (500, 500),
                     depth_range: tuple[float, float] = (100.0, 400.0),
                     name: str = "") -> Scene:
@@ -147,7 +150,7 @@ def motion_sequence(motions: Sequence[tuple[object, object]], angle_deg: float,
     """
     g = as_rng(rng)
     K = _default_K(K, image_size, 250.0)
-    X = points_in_view(K, image_size, n_points, depth_range, g)
+    X = points_in_view(K, image_size, num_points, depth_range, g)
     theta = np.radians(angle_deg)
     c = np.mean(depth_range)
     t_norm = tr_ratio * 2.0 * np.sin(theta / 2.0) * c
@@ -160,9 +163,10 @@ def motion_sequence(motions: Sequence[tuple[object, object]], angle_deg: float,
     return _scene(X, [K] * len(poses), poses, image_size, name or "motion sequence")
 
 
-def orbital_motion(n_views: int = 3, step_deg: float = 20.0,
+@old_count_keywords
+def orbital_motion(num_views: int = 3, step_deg: float = 20.0,
                    rng: np.random.Generator | int | None = None, *, radius: float = 10.0,
-                   n_points: int = 100, K: np.ndarray | None = None, focal: float = 800.0,
+                   num_points: int = 100, K: np.ndarray | None = None, focal: float = 800.0,
                    image_size: tuple[int, int] = (640, 480), object_radius: float = 2.0,
                    elevation_deg: float = 0.0) -> Scene:
     """Cameras on a circle of ``radius`` about the world Y axis, all looking at the centre.
@@ -174,51 +178,54 @@ def orbital_motion(n_views: int = 3, step_deg: float = 20.0,
     """
     g = as_rng(rng)
     K = _default_K(K, image_size, focal)
-    X = g.uniform(-1.0, 1.0, size=(n_points, 3)) * object_radius / np.sqrt(3)
+    X = g.uniform(-1.0, 1.0, size=(num_points, 3)) * object_radius / np.sqrt(3)
     start = g.uniform(0, 2 * np.pi)
     el = np.radians(elevation_deg)
     poses = []
-    for k in range(n_views):
+    for k in range(num_views):
         a = start + np.radians(step_deg) * k
         C = radius * np.array([np.cos(el) * np.sin(a), -np.sin(el), -np.cos(el) * np.cos(a)])
         poses.append(look_at(C, np.zeros(3), up=(0.0, -1.0, 0.0)))
-    return _scene(X, [K] * n_views, poses, image_size, "orbital")
+    return _scene(X, [K] * num_views, poses, image_size, "orbital")
 
 
+@old_count_keywords
 def pure_rotation(axes: Sequence[object] = ("X", "Y"), angle_deg: float = 20.0,
                   rng: np.random.Generator | int | None = None, *, K: np.ndarray | None = None,
-                  n_points: int = 50, image_size: tuple[int, int] = (640, 480),
+                  num_points: int = 50, image_size: tuple[int, int] = (640, 480),
                   focal: float = 800.0, depth_range: tuple[float, float] = (4.0, 8.0)
                   ) -> Scene:
     """A camera rotating about its centre: view k is rotated by ``angle_deg`` about ``axes[k-1]``
     relative to view 0. The pairs are related by homographies ``K R K^-1``; F is undefined."""
     g = as_rng(rng)
     K = _default_K(K, image_size, focal)
-    X = points_in_view(K, image_size, n_points, depth_range, g, margin=10)
+    X = points_in_view(K, image_size, num_points, depth_range, g, margin=10)
     poses = [(np.eye(3), np.zeros(3))] + [
         (rotation_about(_axis(a, "axis"), np.radians(angle_deg)), np.zeros(3)) for a in axes]
     return _scene(X, [K] * len(poses), poses, image_size, "pure rotation")
 
 
+@old_count_keywords
 def pure_translation(direction: object = "X", rng: np.random.Generator | int | None = None,
-                     *, K: np.ndarray | None = None, n_points: int = 100,
+                     *, K: np.ndarray | None = None, num_points: int = 100,
                      image_size: tuple[int, int] = (640, 480), focal: float = 800.0,
                      depth_range: tuple[float, float] = (4.0, 8.0), baseline: float = 1.0
                      ) -> Scene:
     """Two views with ``R = I``: F is skew-symmetric and says nothing about the focal length."""
     g = as_rng(rng)
     K = _default_K(K, image_size, focal)
-    X = points_in_view(K, image_size, n_points, depth_range, g, margin=10)
+    X = points_in_view(K, image_size, num_points, depth_range, g, margin=10)
     t = _axis(direction, "direction") * baseline
     return _scene(X, [K, K], [(np.eye(3), np.zeros(3)), (np.eye(3), t)], image_size,
                   "pure translation")
 
 
+@old_count_keywords
 def verging_stereo_head(vergence_deg: tuple[float, float] = (5.0, 5.0),
                         rng: np.random.Generator | int | None = None, *,
                         K1: np.ndarray | None = None, K2: np.ndarray | None = None,
                         focal: float = 800.0, image_size: tuple[int, int] = (640, 480),
-                        baseline: float = 1.0, distance: float = 6.0, n_points: int = 100,
+                        baseline: float = 1.0, distance: float = 6.0, num_points: int = 100,
                         elevation_deg: float = 0.0) -> Scene:
     """Two cameras at ``(-b/2, 0, 0)`` and ``(b/2, 0, 0)``, each turned inward about the world
     Y axis by its vergence angle: both optical axes lie in the plane of the baseline, the
@@ -229,7 +236,7 @@ def verging_stereo_head(vergence_deg: tuple[float, float] = (5.0, 5.0),
     g = as_rng(rng)
     K1 = _default_K(K1, image_size, focal)
     K2 = K1 if K2 is None else np.asarray(K2, dtype=np.float64)
-    X = np.array([0.0, 0.0, distance]) + g.uniform(-1, 1, size=(n_points, 3)) * [
+    X = np.array([0.0, 0.0, distance]) + g.uniform(-1, 1, size=(num_points, 3)) * [
         1.5, 1.0, 1.5]
     poses = []
     for sign, v in ((-1.0, vergence_deg[0]), (1.0, vergence_deg[1])):
@@ -245,14 +252,15 @@ def verging_stereo_head(vergence_deg: tuple[float, float] = (5.0, 5.0),
     return _scene(X, [K1, K2], poses, image_size, "verging stereo head")
 
 
-def planar_scene(rng: np.random.Generator | int | None = None, *, n_points: int = 100,
+@old_count_keywords
+def planar_scene(rng: np.random.Generator | int | None = None, *, num_points: int = 100,
                  K: np.ndarray | None = None, focal: float = 800.0,
                  image_size: tuple[int, int] = (640, 480), distance: float = 6.0,
                  tilt_deg: float = 20.0) -> Scene:
     """General two-view motion over a plane: every match obeys one homography, and F is
     not determined by the matches (a one-parameter family fits them)."""
     g = as_rng(rng)
-    base = general_motion(g, n_points=n_points, K1=K, focal=focal, image_size=image_size,
+    base = general_motion(g, num_points=num_points, K1=K, focal=focal, image_size=image_size,
                           depth_range=(distance, distance))
     n = rotation_about([1.0, 0.0, 0.0], np.radians(tilt_deg)) @ np.array([0.0, 0.0, 1.0])
     # intersect each point's ray with the plane n . X = distance

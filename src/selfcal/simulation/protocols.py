@@ -33,6 +33,7 @@ import numpy as np
 from ..errors import InputError
 from ..fundamental import fundamental_8pt, homography_dlt
 from ..validation import as_rng
+from ._renamed import old_count_keywords
 from .motions import motion_sequence
 from .scene import Scene
 
@@ -67,7 +68,7 @@ class MaTrial:
 
     @property
     def pairs(self) -> list[tuple[int, int]]:
-        return [(0, k) for k in range(1, self.scene.n_views)]
+        return [(0, k) for k in range(1, self.scene.num_views)]
 
     def exact_fundamentals(self) -> list[np.ndarray]:
         return [self.scene.fundamental(i, j) for i, j in self.pairs]
@@ -87,9 +88,10 @@ class MaTrial:
         return [homography_dlt(obs[i], obs[j]) for i, j in self.pairs]
 
 
+@old_count_keywords
 def ma_protocol(code: str = "XX-YY-ZZ", angle_deg: float = 20.0, tr_ratio: float = 1.0,
                 noise: float = 0.0, rng: np.random.Generator | int | None = None, *,
-                n_points: int = 20, motions: list[tuple[object, object]] | None = None
+                num_points: int = 20, motions: list[tuple[object, object]] | None = None
                 ) -> MaTrial:
     """Draw one trial of Ma et al.'s section-4 protocol (see the module docstring).
 
@@ -114,5 +116,5 @@ def ma_protocol(code: str = "XX-YY-ZZ", angle_deg: float = 20.0, tr_ratio: float
         else:
             motions = list(parsed)
     scene = motion_sequence(motions, angle_deg, tr_ratio, g, K=MA_INTRINSICS,
-                            n_points=n_points, image_size=MA_IMAGE_SIZE, name=code)
+                            num_points=num_points, image_size=MA_IMAGE_SIZE, name=code)
     return MaTrial(scene=scene, observations=tuple(scene.observations(noise, g)), code=code)

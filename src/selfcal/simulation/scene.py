@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import fundamental_from_pose, projection_matrix
 from ..validation import as_rng
+from ._renamed import deprecated_count
 
 __all__ = ["Scene"]
 
@@ -37,16 +38,19 @@ class Scene:
     name: str = ""
 
     @property
-    def n_views(self) -> int:
+    def num_views(self) -> int:
         return len(self.Ks)
 
     @property
-    def n_points(self) -> int:
+    def num_points(self) -> int:
         return len(self.points)
 
+    n_views = deprecated_count("num_views")
+    n_points = deprecated_count("num_points")
+
     def _check(self, i: int) -> None:
-        if not 0 <= i < self.n_views:
-            raise InputError(f"view: expected 0..{self.n_views - 1}, got {i}")
+        if not 0 <= i < self.num_views:
+            raise InputError(f"view: expected 0..{self.num_views - 1}, got {i}")
 
     def camera(self, i: int) -> np.ndarray:
         """Projection matrix ``P_i = K_i [R_i | t_i]``."""
@@ -96,7 +100,7 @@ class Scene:
                      ) -> list[np.ndarray]:
         """Pixel coordinates of every point in every view with Gaussian noise of ``noise`` px."""
         g = as_rng(rng)
-        return [add_noise(self.project(i), noise, g) for i in range(self.n_views)]
+        return [add_noise(self.project(i), noise, g) for i in range(self.num_views)]
 
 
 def add_noise(x: np.ndarray, sigma: float, rng: np.random.Generator | int | None = None
