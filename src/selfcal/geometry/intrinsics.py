@@ -188,7 +188,11 @@ def normalize_sl3(A: np.ndarray) -> np.ndarray:
     Works for any non-singular matrix, also a batch (N, 3, 3); a negative determinant becomes
     +1 because the real cube root keeps the sign.
     """
-    A = np.asarray(A, dtype=np.float64)
+    A = as_matrix(A, "A", batch=True)
+    top = np.abs(A).max(axis=(-2, -1), keepdims=True)
+    if np.any(top == 0):
+        raise InputError("A: expected a non-singular matrix, got the zero matrix")
+    A = A / top  # any scale: the determinant of the scaled matrix cannot overflow
     d = np.linalg.det(A)
     if np.any(np.abs(d) < 1e-300) or not np.all(np.isfinite(d)):
         raise InputError("A: expected a non-singular matrix, got det = 0")

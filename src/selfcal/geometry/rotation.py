@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..validation import as_matrix, as_vector
+from ..validation import as_float_array, as_matrix, as_vector
 
 __all__ = [
     "axis_angle_from_rotation",
@@ -21,8 +21,8 @@ def hat(v: np.ndarray) -> np.ndarray:
 
     Ma et al. write it as a hat over v (their footnote 1). Accepts (3,) or a batch (N, 3).
     """
-    v = np.asarray(v, dtype=np.float64)
-    if v.shape[-1] != 3:
+    v = as_float_array(v, "v")
+    if v.ndim not in (1, 2) or v.shape[-1] != 3:
         raise InputError(f"v: expected shape (3,) or (N, 3), got {v.shape}")
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1] = -v[..., 2]
@@ -36,8 +36,8 @@ def hat(v: np.ndarray) -> np.ndarray:
 
 def vee(S: np.ndarray) -> np.ndarray:
     """Inverse of :func:`hat`: the vector of the skew-symmetric part of ``S``."""
-    S = np.asarray(S, dtype=np.float64)
-    if S.shape[-2:] != (3, 3):
+    S = as_float_array(S, "S")
+    if S.ndim not in (2, 3) or S.shape[-2:] != (3, 3):
         raise InputError(f"S: expected shape (3, 3) or (N, 3, 3), got {S.shape}")
     A = 0.5 * (S - np.swapaxes(S, -1, -2))
     return np.stack([A[..., 2, 1], A[..., 0, 2], A[..., 1, 0]], axis=-1)
@@ -46,11 +46,17 @@ def vee(S: np.ndarray) -> np.ndarray:
 def rotation_from_axis_angle(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrix ``exp(hat(rotvec))`` by Rodrigues' formula (angle = ``|rotvec|`` rad)."""
     w = as_vector(rotvec, "rotvec", 3)
-    theta = float(np.linalg.norm(w))
-    K = hat(w)
+    top = float(np.abs(w).max())
+    with np.errstate(over="ignore"):
+        theta = top * float(np.linalg.norm(w / top)) if top > 0 else 0.0  # no overflow
+    if not np.isfinite(theta):
+        raise InputError(f"rotvec: the angle |rotvec| overflows float64 (largest entry "
+                         f"{top:.3g})")
     if theta < 1e-8:  # second-order Taylor expansion keeps orthogonality to ~1e-16
+        K = hat(w)
         return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + np.sin(theta) / theta * K + (1 - np.cos(theta)) / theta**2 * K @ K
+    U = hat(w / theta)  # unit axis: sin and cos of any finite angle, no overflow
+    return np.eye(3) + np.sin(theta) * U + (1 - np.cos(theta)) * U @ U
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:

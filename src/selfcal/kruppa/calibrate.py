@@ -394,6 +394,13 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
         scales.append(sc)
         imags.append(im)
         horizon.append(hz)
+    if any(not sc for sc in scales):
+        empty = [usable[i] for i, sc in enumerate(scales) if not sc]
+        scores.update(scale_candidates=scales)
+        return _fail(Status.DEGENERATE,
+                     f"F {empty}: F^T e^ has no non-zero eigenvalue, so no scale lambda "
+                     f"exists (Theorem 2): not the F of a perpendicular motion{excl_note}",
+                     scores, name)
     horizon_choice = [int(np.nanargmin(h)) if len(h) > 1 and np.all(np.isfinite(h)) else 0
                       for h in horizon]
     sols, note = solve_linear(Fu, scales, max_combinations)
@@ -476,9 +483,9 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
                max_nfev: int) -> Calibration:
     starts: list[tuple[str, np.ndarray]] = []
     # 1. the linear parallel-case estimate (Figure 10: close for moderate axis angles)
-    lin, _ = solve_linear(Fu, [list(renormalize_fundamental(F, "parallel").scales)
-                               for F in Fu])
-    if lin[0].positive_definite:
+    par = [list(renormalize_fundamental(F, "parallel").scales) for F in Fu]
+    lin = solve_linear(Fu, par)[0] if all(par) else []
+    if lin and lin[0].positive_definite:
         Kp = intrinsics_from_preconditioned(lin[0].w, np.eye(3))
         if Kp is not None:
             starts.append(("linear-parallel", Kp))

@@ -24,6 +24,8 @@ __all__ = ["Renormalization", "kruppa_equations", "kruppa_parts", "nonzero_eigen
            "renormalize_fundamental"]
 
 _MOTIONS = ("parallel", "perpendicular")
+#: An eigenvalue of ``F^T e^`` below this fraction of ``|F^T e^|`` counts as zero.
+ZERO_EIGENVALUE_TOL = 1e-12
 
 
 def kruppa_parts(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,7 +117,7 @@ def kruppa_equations(F: np.ndarray, *, normalized: bool = True, scale: float | N
     P, Q = kruppa_parts(F / top)  # P scales with |F|^2: use F / top and lambda / top
     with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
         ratio2 = np.float64(lam / top) ** 2
-        rows = P / ratio2 - Q if normalized else top**2 * (P - ratio2 * Q)
+        rows = P / ratio2 - Q if normalized else np.float64(top) ** 2 * (P - ratio2 * Q)
     if not np.all(np.isfinite(rows)):
         raise InputError(f"scale: lambda = {lam:.3g} for an F whose largest entry is "
                          f"{top:.3g}: the rows of eq. {9 if normalized else 10} are not "
@@ -203,7 +205,9 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
         ``F^T e^``; which one is not known a priori (Comment 3), both are returned. Under
         noise (or far from the perpendicular case) they may be complex: the modulus,
         signed by the real part, is returned and the imaginary part reported. The modulus
-        is what makes the two algorithms agree for phi <= 50 degrees in Figure 10.
+        is what makes the two algorithms agree for phi <= 50 degrees in Figure 10. An
+        eigenvalue that is zero (no scale: a degenerate F) is not a candidate, so
+        ``scales`` may hold one or none.
 
     Returns
     -------
@@ -248,15 +252,19 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
     E = hat(e)
     if motion == "parallel":
         lam = top * float(np.sqrt(np.linalg.norm(F.T @ E @ F, 2)))
+        if lam == 0:  # F^T e^ F = 0: no scale
+            return Renormalization("parallel", (), (), e, ())
         return Renormalization("parallel", (lam,), (0.0,), e, ())
     M = F.T @ E
-    mus = tuple(top * m for m in nonzero_eigenvalues(M))
+    # a zero eigenvalue is no scale (F / 0): only the non-zero ones are candidates
+    mus = tuple(top * m for m in nonzero_eigenvalues(M)
+                if abs(m) > ZERO_EIGENVALUE_TOL * np.linalg.norm(M))
     e1 = epipoles(F)[0]
     y = np.cross(e1, e)
     ny = np.linalg.norm(y)
     nM = np.linalg.norm(M)
     if ny < 1e-12 or nM == 0:
-        horizon = (float("nan"), float("nan"))
+        horizon = (float("nan"),) * len(mus)
     else:
         y /= ny
         My = M @ y
