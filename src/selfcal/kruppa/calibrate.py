@@ -40,7 +40,7 @@ from .classify import (
     classify_from_scores,
     motion_scores,
 )
-from .equations import renormalize_fundamental
+from .equations import COINCIDENT_EPIPOLES, renormalize_fundamental
 from .linear import LinearSolution, solve_linear
 from .nonlinear import solve_nonlinear
 
@@ -83,7 +83,7 @@ def _common_axis(Fps: list[np.ndarray], classes: list[MotionClass]) -> float | N
         e1, e2 = epipoles(F)
         v = np.cross(e1, e2) if classes[0] == MotionClass.PERPENDICULAR else e2
         n = np.linalg.norm(v)
-        if n < 1e-12:
+        if n < COINCIDENT_EPIPOLES:
             return None
         rows.append(v / n)
     s = np.linalg.svd(np.array(rows), compute_uv=False)

@@ -16,7 +16,7 @@ from ..geometry import (
 )
 from ..results import Diagnostics, MotionClass, MotionResult, Status
 from ..validation import as_fundamental, as_positive
-from .equations import nonzero_eigenvalues
+from .equations import COINCIDENT_EPIPOLES, nonzero_eigenvalues
 
 __all__ = ["classify_motion"]
 
@@ -41,7 +41,7 @@ def motion_scores(Fp: np.ndarray) -> dict[str, float]:
     epipole_sine = float(np.linalg.norm(y))
     M = Fp.T @ hat(e2)
     mu1, mu2 = nonzero_eigenvalues(M)
-    if epipole_sine > 1e-12:
+    if epipole_sine > COINCIDENT_EPIPOLES:
         y = y / epipole_sine
         My = M @ y
         nMy = np.linalg.norm(My)

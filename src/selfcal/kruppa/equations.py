@@ -26,6 +26,8 @@ __all__ = ["Renormalization", "kruppa_equations", "kruppa_parts", "nonzero_eigen
 _MOTIONS = ("parallel", "perpendicular")
 #: An eigenvalue of ``F^T e^`` below this fraction of ``|F^T e^|`` counts as zero.
 ZERO_EIGENVALUE_TOL = 1e-12
+#: Unit epipoles with ``|e1 x e2|`` below this coincide: the line through both is undefined.
+COINCIDENT_EPIPOLES = 1e-12
 
 
 def kruppa_parts(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -263,7 +265,7 @@ def renormalize_fundamental(F: np.ndarray, motion: str = "parallel") -> Renormal
     y = np.cross(e1, e)
     ny = np.linalg.norm(y)
     nM = np.linalg.norm(M)
-    if ny < 1e-12 or nM == 0:
+    if ny < COINCIDENT_EPIPOLES or nM == 0:
         horizon = (float("nan"),) * len(mus)
     else:
         y /= ny
