@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..validation import as_float_array, as_matrix, as_vector
+from ..validation import as_float_array, as_matrix, as_vector, unit_max
+
+#: Largest ``|R R^T - I|`` entry accepted as a rotation (estimated rotations are orthogonal
+#: to ~1e-12; a non-rotation has no axis and angle).
+ROTATION_MATRIX_TOL = 1e-6
 
 __all__ = [
     "axis_angle_from_rotation",
@@ -76,6 +80,12 @@ def axis_angle_from_rotation(R: np.ndarray) -> tuple[np.ndarray, float]:
     the skew part.
     """
     R = as_matrix(R, "R")
+    with np.errstate(all="ignore"):
+        dev = float(np.abs(R @ R.T - np.eye(3)).max())
+    if not dev <= ROTATION_MATRIX_TOL or np.linalg.det(R) <= 0:
+        raise InputError(f"R: expected a rotation matrix (R R^T = I, det R = 1), got "
+                         f"max |R R^T - I| = {dev:.3g}, det R = {np.linalg.det(unit_max(R)):.3g}"
+                         " (of R scaled to unit largest entry)")
     cos_t = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
     w = vee(R)
     sin_t = np.linalg.norm(w)
