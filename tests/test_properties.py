@@ -313,7 +313,8 @@ _SIZES = st.sampled_from([None, IMAGE, (500, 500), (1e300, 1e300), (1e-300, 1.0)
 @_property("medium")
 def _classify(data: Any) -> None:
     F = data.draw(_matrix_input())
-    r = selfcal.classify_motion(F, image_size=data.draw(_SIZES))
+    tol = data.draw(st.one_of(st.just(0.08), _FLOATS, st.just(True)))
+    r = selfcal.classify_motion(F, image_size=data.draw(_SIZES), parallel_tol=tol)
     assert isinstance(r.motion, MotionClass) and isinstance(r.status, Status)
     assert bool(r) == (r.motion != MotionClass.PURE_ROTATION_OR_DEGENERATE)
 
@@ -381,7 +382,8 @@ def _select_by_chirality(data: Any) -> None:
     if data.draw(st.booleans()):
         x1, x2 = data.draw(_points(0, 20))
     res = selfcal.select_by_chirality(cands, x1, x2, fund,
-                                      min_fraction=data.draw(st.sampled_from([1.0, 0.5, 0.0])))
+                                      min_fraction=data.draw(st.one_of(
+                                          st.sampled_from([1.0, 0.5, 0.0, 1j, "1"]), _FLOATS)))
     if res:
         assert np.all(np.isfinite(res.K))
 

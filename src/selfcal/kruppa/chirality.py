@@ -10,7 +10,13 @@ from ..errors import InputError
 from ..fundamental import fundamental_8pt
 from ..geometry import relative_pose_from_essential
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import as_float_array, as_fundamental, as_intrinsics, as_point_pair
+from ..validation import (
+    as_float_array,
+    as_fundamental,
+    as_intrinsics,
+    as_point_pair,
+    as_probability,
+)
 
 __all__ = ["select_by_chirality"]
 
@@ -127,7 +133,7 @@ def select_by_chirality(candidates: Sequence[Candidate | np.ndarray], x1: object
     """
     cands = _as_candidates(candidates)
     pairs = _as_pairs(x1, x2)
-    if not 0 < float(min_fraction) <= 1:
+    if as_probability(min_fraction, "min_fraction", closed=True) == 0:
         raise InputError(f"min_fraction: expected a number in (0, 1], got {min_fraction!r}")
     if fundamentals is None:
         Fs = [fundamental_8pt(a, b) for a, b in pairs]
