@@ -11,11 +11,11 @@ minimal counts and one fewer, the papers' degenerate configurations):
   :func:`selfcal.geometry.implausible_intrinsics` accepts);
 * a provably degenerate input is never OK.
 
-Profiles (registered here): ``selfcal-ci`` runs by default, a few hundred examples per entry
-point (~1 minute in total); ``selfcal-fuzz`` runs the ``*_fuzz`` twins, which are skipped
-unless selected with ``pytest -m fuzz tests/test_properties.py`` (>= 10,000 examples in
-total). Both are derandomized, so a failure reproduces; hypothesis prints the falsifying
-example.
+Profiles (registered here): ``selfcal-ci`` runs by default, a few hundred examples per
+entry point (1,400 in total, ~30 s); ``selfcal-fuzz`` runs the ``*_fuzz`` twins, which are
+skipped unless selected with ``pytest -m fuzz tests/test_properties.py`` (16,100 examples in
+total, ~1 minute). Both are derandomized, so a failure reproduces; hypothesis prints the
+falsifying example.
 """
 
 from __future__ import annotations
@@ -251,6 +251,43 @@ def _estimate_homography(data: Any) -> None:
 
 
 test_estimate_homography, test_estimate_homography_fuzz = _estimate_homography
+
+
+@st.composite
+def _degenerate_matches(draw: Any) -> tuple[str, np.ndarray, np.ndarray]:
+    """Exact matches that determine no F (planar scene, pure rotation, collinear or repeated
+    points; Hartley-Zisserman 11.9) and, when collinear or repeated, no H either."""
+    kind = draw(st.sampled_from(["plane", "rotation", "collinear", "duplicate"]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = draw(st.integers(8, 40))
+    X = rng.uniform([-1, -1, 4], [1, 1, 8], (n, 3))
+    if kind == "plane":
+        X[:, 2] = 6.0 + draw(st.floats(-2, 2)) * X[:, 0] + draw(st.floats(-2, 2)) * X[:, 1]
+    elif kind == "collinear":
+        X = np.outer(rng.uniform(-1, 1, n), rng.normal(size=3)) + [0.0, 0.0, 6.0]
+    elif kind == "duplicate":
+        X = np.repeat(X[:1], n, axis=0)
+    R = rotation_from_axis_angle(rng.normal(size=3) * 0.2)
+    t = np.zeros(3) if kind == "rotation" else rng.normal(size=3)
+    p1 = X @ _K.T
+    p2 = (X @ R.T + t) @ _K.T
+    scale = draw(st.sampled_from([1.0, 1e-3, 1e3]))
+    return kind, scale * p1[:, :2] / p1[:, 2:], scale * p2[:, :2] / p2[:, 2:]
+
+
+@_property("medium")
+def _degenerate_two_view(data: Any) -> None:
+    kind, x1, x2 = data.draw(_degenerate_matches())
+    method = data.draw(st.sampled_from(["lo-ransac", "magsac", "8pt"]))
+    r = estimate_fundamental(x1, x2, method, max_iterations=50, rng=0)
+    assert not r, f"{kind}: {r.diagnostics.message}"
+    if kind in ("collinear", "duplicate"):
+        h = estimate_homography(x1, x2, {"8pt": "dlt"}.get(method, method), max_iterations=50,
+                                rng=0)
+        assert not h, f"{kind}: {h.diagnostics.message}"
+
+
+test_degenerate_two_view, test_degenerate_two_view_fuzz = _degenerate_two_view
 
 
 @_property("medium")
