@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 from hypothesis import strategies as st
-from test_properties import IMAGE, _finite_F, _garbage, _matrix_input, _points, _property
 
 import selfcal
 from selfcal import InputError, Status
@@ -23,6 +22,7 @@ from selfcal.geometry import hat, intrinsics
 from selfcal.simulation import pure_translation
 from selfcal.tracks import Tracks, build_tracks
 from selfcal.twoview import Configuration, TwoViewOptions, estimate_two_view_geometry
+from test_properties import IMAGE, _finite_F, _garbage, _matrix_input, _points, _property
 
 _PP = (319.5, 239.5)
 _K = intrinsics(800.0, _PP)

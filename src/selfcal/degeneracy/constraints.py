@@ -8,10 +8,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import intrinsics_from_diac, is_positive_definite
-from ..geometry.conics import congruence_rows, vec_from_sym
-from ..kruppa.equations import _kruppa_parts
-from ..validation import as_fundamental, as_intrinsics, as_matrix, as_positive, choice
+from ..geometry import (
+    congruence_rows,
+    epipoles,
+    intrinsics_from_diac,
+    is_positive_definite,
+    kruppa_rows,
+    vec_from_sym,
+)
+from ..validation import (
+    as_float_array,
+    as_fundamental,
+    as_intrinsics,
+    as_matrix,
+    as_positive,
+    choice,
+    unit_max,
+)
 
 __all__ = ["ConstraintCount", "count_kruppa_constraints", "lyapunov_kernel_dimension"]
 
@@ -43,7 +56,7 @@ class ConstraintCount:
         Normalized (eq. 9) or unnormalized (eq. 8/10) equations.
     form : str
         ``"linear"`` (normalized), ``"scale"`` or ``"ratio"`` (unnormalized).
-    n_fundamentals : int
+    num_fundamentals : int
     residual : float
         Largest relative residual of the normalized equation at the given calibration
         (~1e-15 when the calibration really is the solution; otherwise the count is not a
@@ -55,7 +68,7 @@ class ConstraintCount:
     tolerance: float
     normalized: bool
     form: str
-    n_fundamentals: int
+    num_fundamentals: int
     residual: float
 
     def __int__(self) -> int:
@@ -66,7 +79,8 @@ class ConstraintCount:
 
 
 def _calibrated(F: np.ndarray, K: np.ndarray) -> np.ndarray:
-    E = K.T @ F @ K
+    E = K.T @ unit_max(F) @ K  # any scale of F: no overflow or underflow
+    E = unit_max(E)
     return E / np.linalg.norm(E)
 
 
@@ -138,7 +152,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     >>> count_kruppa_constraints(F, trial.K).count
     2
     """
-    arr = np.asarray(F, dtype=np.float64)
+    arr = as_float_array(F, "F")
     if arr.ndim not in (2, 3) or arr.size == 0:
         raise InputError(f"F: expected a (3, 3) or (N, 3, 3) array, got shape {arr.shape}")
     Fs = [as_fundamental(arr, "F")] if arr.ndim == 2 else [
@@ -157,7 +171,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     blocks, gammas, ratio_rows, refs, ratio_refs, residual = [], [], [], [], [], 0.0
     for Fi in Fs:
         E = _calibrated(Fi, K)
-        P, Q = _kruppa_parts(E)
+        P, Q = kruppa_rows(E, epipoles(E)[1])
         a, b = P @ v, Q @ v
         lam2 = float(a @ b / (b @ b))
         N = P / lam2 - Q
@@ -191,7 +205,7 @@ def count_kruppa_constraints(F: np.ndarray, K: np.ndarray | None = None, *,
     ref = max(float(ref), float(s[0]) if s.size else 0.0)
     rank = int(np.sum(s > tol * ref)) if ref > 0 else 0
     return ConstraintCount(count=rank - minus, singular_values=s, tolerance=tol,
-                           normalized=bool(normalized), form=used, n_fundamentals=n,
+                           normalized=bool(normalized), form=used, num_fundamentals=n,
                            residual=residual)
 
 

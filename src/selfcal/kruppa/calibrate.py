@@ -8,24 +8,29 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..geometry import image_center, intrinsics
+from ..geometry import (
+    epipoles,
+    image_center,
+    image_transform,
+    implausible_intrinsics,
+    intrinsics,
+    intrinsics_from_preconditioned,
+    pixel_scale_from_fundamentals,
+    scale_transform,
+    transform_fundamental,
+)
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR
 from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ..validation import (
+    RANK_TOL,
     as_count,
+    as_fundamentals,
     as_intrinsics,
     as_point_pair,
     as_positive,
     as_probability,
     as_rng,
     choice,
-)
-from ._linalg import (
-    image_transform,
-    intrinsics_from_preconditioned,
-    pixel_scale_from_fundamentals,
-    scale_transform,
-    transform_fundamental,
 )
 from .chirality import select_by_chirality
 from .classify import (
@@ -35,7 +40,7 @@ from .classify import (
     classify_from_scores,
     motion_scores,
 )
-from .equations import _check_fundamentals, renormalize_fundamental
+from .equations import COINCIDENT_EPIPOLES, renormalize_fundamental
 from .linear import LinearSolution, solve_linear
 from .nonlinear import solve_nonlinear
 
@@ -54,12 +59,46 @@ UNNORMALIZED_CONSTRAINTS = {MotionClass.GENERAL: 2, MotionClass.PARALLEL: 2,
                             MotionClass.PERPENDICULAR: 2,
                             MotionClass.PURE_ROTATION_OR_DEGENERATE: 0}
 
-#: Relative singular-value tolerance of the rank tests (exact data gives ~1e-16).
-RANK_TOL = 1e-10
 #: Fraction of the matches that must be in front of both cameras for a candidate to pass
 #: chirality inside calibrate_kruppa (noise puts the odd point behind the true K; 0.9 was
 #: the best of 1.0, 0.95, 0.9, 0.8 on the Ma protocol, perpendicular 20 deg, 2 px).
 CHIRALITY_MIN_FRACTION = 0.9
+#: Rotation axes count as parallel (an orbit: a critical motion sequence, Sturm 1997; Ma et
+#: al. Figure 1) when the second singular value of the stacked unit images of the axes is
+#: below this fraction of the first: perpendicular F have the horizon line ``A^-T u``
+#: through both epipoles, parallel F the epipole ``A u``. Exact orbits give ~1e-15, orbits
+#: with 1 px noise 0.002 - 0.02, the Ma protocol's XY-YZ-ZX 0.95.
+COMMON_AXIS_TOL = 0.05
+
+
+def _common_axis(Fps: list[np.ndarray], classes: list[MotionClass]) -> float | None:
+    """``s2 / s1`` of the stacked axis images when every F is of one special class (the
+    axis image is only comparable within a class without K); None otherwise."""
+    kinds = set(classes)
+    if len(Fps) < 2 or len(kinds) != 1 or not kinds <= {MotionClass.PARALLEL,
+                                                          MotionClass.PERPENDICULAR}:
+        return None
+    rows = []
+    for F in Fps:
+        e1, e2 = epipoles(F)
+        v = np.cross(e1, e2) if classes[0] == MotionClass.PERPENDICULAR else e2
+        n = np.linalg.norm(v)
+        if n < COINCIDENT_EPIPOLES:
+            return None
+        rows.append(v / n)
+    s = np.linalg.svd(np.array(rows), compute_uv=False)
+    return float(s[1] / s[0])
+
+
+def _plausible_first(cands: list[Candidate], image_size: Sequence[float] | None,
+                     scores: dict[str, Any]) -> tuple[list[Candidate], str | None]:
+    """Candidates whose K is a possible camera (:func:`implausible_intrinsics`) first, in
+    their order; the reason the best one is refused when none is."""
+    why = [implausible_intrinsics(c.K, image_size) for c in cands]
+    scores["implausible"] = why
+    good = [c for c, w in zip(cands, why) if w is None]
+    bad = [c for c, w in zip(cands, why) if w is not None]
+    return good + bad, (why[0] if cands and not good else None)
 
 
 def _fail(status: Status, message: str, scores: dict[str, Any], method: str,
@@ -90,7 +129,7 @@ def _check_matches(matches: object, n: int) -> list[tuple[np.ndarray, np.ndarray
 def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto", *,
                      image_size: Sequence[float] | None = None,
                      matches: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
-                     K0: np.ndarray | None = None, n_starts: int = 6, max_nfev: int = 2000,
+                     K0: np.ndarray | None = None, num_starts: int = 6, max_nfev: int = 2000,
                      rng: np.random.Generator | int | None = 0,
                      eigenvalue_selection: str = "enumerate", max_combinations: int = 4096,
                      rank_tol: float = RANK_TOL, parallel_tol: float = PARALLEL_TOL,
@@ -123,7 +162,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         (:func:`select_by_chirality`: those that pass come first), residual second.
     K0 : (3, 3) array, optional
         An extra start for the nonlinear solver.
-    n_starts : int
+    num_starts : int
         Random perturbations of the deterministic starts tried by the nonlinear solver.
     max_nfev : int
         Residual evaluations allowed per nonlinear start (``least_squares``' ``max_nfev``).
@@ -154,14 +193,19 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         cannot determine the 5 unknowns (count in the message and in
         ``scores["constraint_count"]``); ``NOT_POSITIVE_DEFINITE`` when no candidate DIAC is
         positive definite; ``DEGENERATE`` when every F is degenerate (pure translation,
-        rotation by pi about the translation, rank < 2) or when excluding the degenerate
-        ones leaves too few constraints; ``NOT_CONVERGED`` when no
-        nonlinear start converged. ``candidates``: every positive-definite candidate with its
-        residual, best first (``info``: eigenvalue choice, scales, or the nonlinear start).
+        rotation by pi about the translation, rank < 2), when excluding the degenerate
+        ones leaves too few constraints, when every rotation axis is parallel (an orbit, a
+        critical motion sequence: ``scores["axis_spread"]`` below :data:`COMMON_AXIS_TOL`),
+        or when no solution is a possible camera
+        (:func:`selfcal.geometry.implausible_intrinsics`, ``scores["implausible"]``: a focal
+        length of a few pixels or an aspect ratio of 10 from unrelated or critical Fs);
+        ``NOT_CONVERGED`` when no nonlinear start converged. ``candidates``: every
+        positive-definite candidate with its residual, best first (``info``: eigenvalue
+        choice, scales, or the nonlinear start).
         ``diagnostics.scores``: ``motion_classes`` and ``classification`` (per F),
         ``excluded``, ``method``, ``reason``, ``constraints_per_F``, ``constraint_count``,
         ``numerical_rank``, ``scale_candidates``, ``imag_parts``, ``horizon_residuals``,
-        ``eigenvalue_choice``, ``scales``, ``n_combinations``, ``n_positive_definite``,
+        ``eigenvalue_choice``, ``scales``, ``num_combinations``, ``num_positive_definite``,
         ``combinations_note``, ``preconditioner``; for the nonlinear method ``starts``
         (name, least_squares status, cost, evaluations, converged, and ``singular_K`` when
         the run ended on a singular DIAC, which the scale-free residuals also accept) and
@@ -189,7 +233,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     ``U^T F w F^T U`` and ``U^T e^ w e^T U`` normalized to unit length must agree; the 5
     parameters of ``K'`` are fitted by Levenberg-Marquardt from the linear parallel-case
     estimate (close for small angles between axis and translation, Figure 10), ``K0``, the
-    prior, and ``n_starts`` perturbations; the lowest-cost converged run wins. Each F gives
+    prior, and ``num_starts`` perturbations; the lowest-cost converged run wins. Each F gives
     2 constraints, so at least 3 are needed.
 
     Degenerate: a skew-symmetric F (pure translation, or rotation by pi about the
@@ -212,14 +256,15 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     >>> bool(np.allclose(cal.K, trial.K, atol=1e-6))
     True
     """
-    Fs_arr = _check_fundamentals(Fs, min_count=2)
+    Fs_arr = as_fundamentals(Fs, "Fs", min_count=2)
     motion = choice(motion, "motion", _MOTIONS)
     eigenvalue_selection = choice(eigenvalue_selection, "eigenvalue_selection", _SELECTIONS)
     pairs = _check_matches(matches, len(Fs_arr))
     if K0 is not None:
         K0 = as_intrinsics(K0, "K0")
-    if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) or n_starts < 0:
-        raise InputError(f"n_starts: expected a whole number >= 0, got {n_starts!r}")
+    if (isinstance(num_starts, bool) or not isinstance(num_starts, (int, np.integer))
+            or num_starts < 0):
+        raise InputError(f"num_starts: expected a whole number >= 0, got {num_starts!r}")
     max_nfev = as_count(max_nfev, "max_nfev")
     chirality_min_fraction = as_probability(chirality_min_fraction, "chirality_min_fraction",
                                             closed=True)
@@ -303,8 +348,8 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     if linear:
         return _linear(Fu, usable, assumed, T, scores, name, pairs, Fs_arr,
                        eigenvalue_selection, max_combinations, rank_tol,
-                       chirality_min_fraction, excl_note)
-    return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, n_starts,
+                       chirality_min_fraction, excl_note, image_size)
+    return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, num_starts,
                       g, rank_tol, chirality_min_fraction, excl_note,
                       int(max_nfev))
 
@@ -321,7 +366,7 @@ def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarr
                               [pairs[i][1] for i in usable], [Fs_arr[i] for i in usable],
                               min_fraction=min_fraction)
     scores["chirality"] = {"message": sel.diagnostics.message,
-                           "n_behind": [c.info["n_behind"] for c in sel.candidates],
+                           "num_behind": [c.info["num_behind"] for c in sel.candidates],
                            "passes": [c.info["passes"] for c in sel.candidates]}
     return list(sel.candidates)
 
@@ -329,7 +374,16 @@ def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarr
 def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
             T: np.ndarray, scores: dict[str, Any], name: str, pairs: _Pairs,
             Fs_arr: np.ndarray, selection: str, max_combinations: int, rank_tol: float,
-            min_fraction: float, excl_note: str) -> Calibration:
+            min_fraction: float, excl_note: str, image_size: Sequence[float] | None
+            ) -> Calibration:
+    spread = _common_axis(Fu, assumed)
+    scores["axis_spread"] = spread
+    if spread is not None and spread < COMMON_AXIS_TOL:
+        return _fail(Status.DEGENERATE,
+                     f"every rotation axis is parallel to one direction (spread {spread:.2g} "
+                     f"< {COMMON_AXIS_TOL:g} of the {str(assumed[0]).lower()} axis images): an "
+                     "orbit about one axis is a critical motion sequence, K is not "
+                     f"determined (Sturm 1997; Ma et al. Figure 1){excl_note}", scores, name)
     scales, imags, horizon = [], [], []
     for F, c in zip(Fu, assumed):
         kind = "perpendicular" if c == MotionClass.PERPENDICULAR else "parallel"
@@ -340,14 +394,21 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
         scales.append(sc)
         imags.append(im)
         horizon.append(hz)
+    if any(not sc for sc in scales):
+        empty = [usable[i] for i, sc in enumerate(scales) if not sc]
+        scores.update(scale_candidates=scales)
+        return _fail(Status.DEGENERATE,
+                     f"F {empty}: F^T e^ has no non-zero eigenvalue, so no scale lambda "
+                     f"exists (Theorem 2): not the F of a perpendicular motion{excl_note}",
+                     scores, name)
     horizon_choice = [int(np.nanargmin(h)) if len(h) > 1 and np.all(np.isfinite(h)) else 0
                       for h in horizon]
     sols, note = solve_linear(Fu, scales, max_combinations)
     scores.update(scale_candidates=scales, imag_parts=imags, horizon_residuals=horizon,
-                  horizon_choice=horizon_choice, n_combinations=len(sols),
+                  horizon_choice=horizon_choice, num_combinations=len(sols),
                   combinations_note=note, eigenvalue_selection=selection)
     pd = [s for s in sols if s.positive_definite]
-    scores["n_positive_definite"] = len(pd)
+    scores["num_positive_definite"] = len(pd)
     # Rank first: the exact eigenvalue combination of a critical motion set has a null space
     # of dimension > 1 whose SVD vector is an arbitrary (often indefinite) member.
     exact = min(sols, key=lambda s: s.residual)
@@ -365,20 +426,27 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
     scores["non_positive_definite_residuals"] = sorted(
         s.residual for s in sols if not s.positive_definite)
 
-    def to_candidate(s: LinearSolution) -> Candidate:
-        K = intrinsics_from_preconditioned(s.w, T)
-        assert K is not None
+    def to_candidate(s: LinearSolution) -> Candidate | None:
+        K = intrinsics_from_preconditioned(s.w, T)  # None when K overflows float64
+        if K is None:
+            return None
         return Candidate(K=K, residual=s.residual,
                          info={"eigenvalue_choice": list(s.choice), "scales": list(s.scales),
                                "smallest_singular_values": s.singular_values[-2:].tolist(),
                                "horizon": list(s.choice) == horizon_choice})
 
     pd.sort(key=lambda s: s.residual)
-    cands = _rank_with_chirality([to_candidate(s) for s in pd], pairs, Fs_arr, usable,
-                                 min_fraction, scores)
+    built = [c for c in (to_candidate(s) for s in pd) if c is not None]
+    cands = _rank_with_chirality(built, pairs, Fs_arr, usable, min_fraction, scores)
     if selection == "horizon":
         hz = [c for c in cands if c.info["horizon"]]
         cands = hz + [c for c in cands if not c.info["horizon"]]
+    cands, implausible = _plausible_first(cands, image_size, scores)
+    if implausible is not None:
+        return _fail(Status.DEGENERATE,
+                     f"every positive definite solution is physically implausible (best: "
+                     f"{implausible}): the Fs do not describe one camera in a "
+                     f"non-critical motion{excl_note}", scores, name, tuple(cands))
     if not cands:
         best = min(sols, key=lambda s: s.residual)
         return _fail(Status.NOT_POSITIVE_DEFINITE,
@@ -410,14 +478,14 @@ def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
 
 def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
                scores: dict[str, Any], name: str, pairs: _Pairs, Fs_arr: np.ndarray,
-               image_size: Sequence[float] | None, K0: np.ndarray | None, n_starts: int,
+               image_size: Sequence[float] | None, K0: np.ndarray | None, num_starts: int,
                g: np.random.Generator, rank_tol: float, min_fraction: float, excl_note: str,
                max_nfev: int) -> Calibration:
     starts: list[tuple[str, np.ndarray]] = []
     # 1. the linear parallel-case estimate (Figure 10: close for moderate axis angles)
-    lin, _ = solve_linear(Fu, [list(renormalize_fundamental(F, "parallel").scales)
-                               for F in Fu])
-    if lin[0].positive_definite:
+    par = [list(renormalize_fundamental(F, "parallel").scales) for F in Fu]
+    lin = solve_linear(Fu, par)[0] if all(par) else []
+    if lin and lin[0].positive_definite:
         Kp = intrinsics_from_preconditioned(lin[0].w, np.eye(3))
         if Kp is not None:
             starts.append(("linear-parallel", Kp))
@@ -431,7 +499,7 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
         Kprior = np.eye(3)  # preconditioned units: f ~ the estimated pixel scale
     starts.append(("prior", Kprior / Kprior[2, 2]))
     base = [K for _, K in starts]
-    for k in range(int(n_starts)):
+    for k in range(int(num_starts)):
         Kb = base[k % len(base)]
         f = 0.5 * (Kb[0, 0] + Kb[1, 1])
         p = Kb.copy()
@@ -450,6 +518,8 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
     for r in ok:
         K = np.linalg.solve(T, r.K)
         K = K / K[2, 2]
+        if not np.all(np.isfinite(K)):
+            continue
         if any(np.linalg.norm(K - c.K) <= 1e-6 * np.linalg.norm(K) for c in cands):
             continue
         cands.append(Candidate(K=K, residual=r.cost, info={"start": r.start,
@@ -459,6 +529,12 @@ def _nonlinear(Fu: list[np.ndarray], usable: list[int], T: np.ndarray,
                      f"none of the {len(runs)} nonlinear starts converged "
                      f"(statuses {[r.status for r in runs]}){excl_note}", scores, name)
     cands = _rank_with_chirality(cands, pairs, Fs_arr, usable, min_fraction, scores)
+    cands, implausible = _plausible_first(cands, image_size, scores)
+    if implausible is not None:
+        return _fail(Status.DEGENERATE,
+                     f"every converged solution is physically implausible (best: "
+                     f"{implausible}): the Fs do not describe one camera in a "
+                     f"non-critical motion{excl_note}", scores, name, tuple(cands))
     best_run = next(r for r in ok if r.start == cands[0].info["start"])
     sv = best_run.jacobian_singular_values
     rank = int(np.sum(sv > rank_tol**0.5 * sv[0])) if sv.size else 0
