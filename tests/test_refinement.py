@@ -551,19 +551,29 @@ def test_public_names_resolve():
 
 
 def test_a_diverging_start_is_a_status_not_a_crash():
-    """Regression: a poor linear start (fx = 42 against 250 at 4 px once, here fx = 65 at
-    8 px) made the Schur complement overflow and numpy's eigh raise; now it is a falsy
-    result with a reason. (The 4 px trial 2 of the first regression converges since the
-    initialization uses the shared 8-point solver; trial 29 at 8 px still diverges.)"""
+    """Regression: a poor linear start (fx = 42 or 65 against 250) made the Schur complement
+    overflow and numpy's eigh raise; now it is a falsy result with a reason. Where the
+    divergence ends depends on rounding (the shared 8-point and geometry primitives moved
+    it): the singular normal equations (DEGENERATE, "diverged") or a focal length through
+    zero (NOT_CONVERGED, "non-positive"); either way a status, never a crash or an OK."""
     from selfcal.reproduce._runner import trial_rng
 
-    trial = ma_protocol("XY-YZ-ZX", 20.0, 1.0, 8.0, trial_rng(0, 29))
-    start = selfcal.calibrate_kruppa(trial.fundamentals(), motion="perpendicular",
-                                     image_size=(500, 500))
-    assert start and start.K[0, 0] < 100  # the bad start this test is about
-    cal = selfcal.refine_calibration(list(trial.observations), start, model="full")
-    assert not cal and cal.status == Status.DEGENERATE
-    assert "diverged" in cal.diagnostics.message
+    for noise, k in ((4.0, 2), (8.0, 29)):
+        trial = ma_protocol("XY-YZ-ZX", 20.0, 1.0, noise, trial_rng(0, k))
+        start = selfcal.calibrate_kruppa(trial.fundamentals(), motion="perpendicular",
+                                         image_size=(500, 500))
+        # calibrate_kruppa refuses these K as no possible camera; the candidate is the bad
+        # start this test is about
+        assert start.status == Status.DEGENERATE
+        K0 = start.candidates[0].K
+        assert K0[0, 0] < 100
+        cal = selfcal.refine_calibration(list(trial.observations), K0, model="full")
+        if noise == 8.0:
+            assert not cal and cal.status in (Status.DEGENERATE, Status.NOT_CONVERGED)
+            assert ("diverged" in cal.diagnostics.message
+                    or "non-positive" in cal.diagnostics.message)
+        elif cal:  # the 4 px start now converges: then to the truth
+            assert abs(cal.K[0, 0] / trial.K[0, 0] - 1) < 0.05
 
 
 # ------------------------------------------------- confident wrong answers (regressions)
