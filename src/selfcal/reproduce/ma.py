@@ -1,7 +1,9 @@
-"""Ma, Vidal, Kosecka and Sastry (2001), section 4: Figures 3-8 and 10, Table I, eq. (15).
+"""Ma, Vidal, Kosecka and Sastry (2001): Figures 1, 3-8 and 10, Table I, eq. (15), and
+Theorem 4 (calibration from two rotations by chirality).
 
-Every figure runs the section-4 protocol of :mod:`selfcal.simulation.protocols` (its docstring
-says how the paper's text is read) through the public solvers only. The error is
+Every figure runs the section-4 protocol (:mod:`selfcal.reproduce.protocol`, whose reading of
+the paper is that of :mod:`selfcal.simulation.protocols`) through the public solvers only,
+in the frame the run asks for (pixels by default, as the paper). The error is
 ``||A - A_est|| / ||A|| * 100``; a trial whose calibrator returns a falsy result counts as a
 failure (reported per x value) and is left out of the mean and median.
 """
@@ -12,160 +14,194 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..geometry import intrinsics_error
+from .. import (
+    calibrate_kruppa,
+    calibrate_rotating,
+    count_kruppa_constraints,
+    kruppa_equations,
+    refine_calibration,
+    renormalize_fundamental,
+)
+from ..geometry import (
+    hat,
+    image_transform,
+    intrinsics_error,
+    intrinsics_from_diac,
+    is_positive_definite,
+    vee,
+)
+from ..geometry.conics import sym_from_vec, vec_from_sym
 from ..results import Calibration
-from ..simulation import MaTrial, ma_protocol
-from ._runner import ExperimentResult, experiment, summarize, trial_rng
+from ._runner import ExperimentResult, Options, experiment, summarize, trial_rng
+from .protocol import (
+    Trial,
+    from_solver,
+    make_trial,
+    solver_transform,
+    to_solver_fundamental,
+    to_solver_homography,
+)
 
 NOISE_LEVELS = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0]
 REFINED = "refined (maximum likelihood, beyond the paper)"
-Solver = Callable[[MaTrial], "np.ndarray | None"]
+#: One calibrator: the trial and the run's options -> (K in pixels or None, the Calibration
+#: with its candidates mapped to pixels).
+Solver = Callable[[Trial, Options], "np.ndarray | None"]
 
 
-def _rotating_cal(trial: MaTrial) -> Calibration:
-    from .. import calibrate_rotating
+def _in_pixels(cal: Calibration, S: np.ndarray) -> tuple[np.ndarray | None, list[np.ndarray]]:
+    K = from_solver(cal.K, S) if cal else None
+    return K, [from_solver(c.K, S) for c in cal.candidates]
 
-    return calibrate_rotating(trial.homographies(), image_size=trial.scene.image_size)
+
+def rotating_cal(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[np.ndarray]]:
+    """Hartley's linear method in the run's frame."""
+    size = trial.scene.image_size
+    S = solver_transform(opts.frame, size)
+    cal = calibrate_rotating([to_solver_homography(H, S) for H in trial.homographies()],
+                             image_size=size)
+    return _in_pixels(cal, S)
 
 
-def _kruppa_cal(motion: str, normalization: str = "isotropic"
-                ) -> Callable[[MaTrial], Calibration]:
-    def solve(trial: MaTrial) -> Calibration:
-        from .. import calibrate_kruppa
+def kruppa_cal(motion: str, normalization: str = "isotropic"
+               ) -> Callable[[Trial, Options], tuple[np.ndarray | None, list[np.ndarray]]]:
+    """The linear Kruppa algorithm of one motion class in the run's frame."""
 
-        return calibrate_kruppa(trial.fundamentals(normalization), motion=motion,
-                                image_size=trial.scene.image_size)
+    def solve(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[np.ndarray]]:
+        size = trial.scene.image_size
+        S = solver_transform(opts.frame, size)
+        Fs = [to_solver_fundamental(F, S) for F in trial.fundamentals(normalization)]
+        return _in_pixels(calibrate_kruppa(Fs, motion=motion, image_size=size), S)
 
     return solve
 
 
-def _K(cal_solver: Callable[[MaTrial], Calibration]) -> Solver:
-    def solve(trial: MaTrial) -> np.ndarray | None:
-        cal = cal_solver(trial)
-        return cal.K if cal else None
-
-    return solve
+def _K(cal_solver: Callable) -> Solver:
+    return lambda trial, opts: cal_solver(trial, opts)[0]
 
 
-def _refined(cal_solver: Callable[[MaTrial], Calibration]) -> Solver:
+def _refined(cal_solver: Callable) -> Solver:
     """Beyond the paper: the linear estimate refined by maximum likelihood over the tracks
     across all views (:func:`selfcal.refine_calibration`, model "full")."""
 
-    def solve(trial: MaTrial) -> np.ndarray | None:
-        from .. import refine_calibration
-
-        initial = cal_solver(trial)
-        if not initial:
+    def solve(trial: Trial, opts: Options) -> np.ndarray | None:
+        K0 = cal_solver(trial, opts)[0]
+        if K0 is None:
             return None
-        cal = refine_calibration(list(trial.observations), initial, model="full")
+        cal = refine_calibration(list(trial.observations), K0, model="full")
         return cal.K if cal else None
 
     return solve
 
 
-_rotating = _K(_rotating_cal)
-
-
-def _kruppa(motion: str, normalization: str = "isotropic") -> Solver:
-    return _K(_kruppa_cal(motion, normalization))
-
-
-def _kruppa_oracle(motion: str) -> Solver:
+def _oracle(cal_solver: Callable) -> Solver:
     """The paper's own selection for Figures 7-8: "the best match to the ground truth when
     more than one solution is found". Shown only beside our ground-truth-free choice."""
 
-    def solve(trial: MaTrial) -> np.ndarray | None:
-        cal = _kruppa_cal(motion)(trial)
-        if not cal.candidates:
+    def solve(trial: Trial, opts: Options) -> np.ndarray | None:
+        cands = cal_solver(trial, opts)[1]
+        if not cands:
             return None
-        errs = [intrinsics_error(trial.K, c.K) for c in cal.candidates]
-        return cal.candidates[int(np.argmin(errs))].K
+        return cands[int(np.argmin([intrinsics_error(trial.K, K) for K in cands]))]
 
     return solve
 
 
 def _sweep(name: str, title: str, x: list[float], x_label: str,
-           make: Callable[[float, np.random.Generator], MaTrial],
-           solvers: dict[str, Solver], trials: int, seed: int, claim: str,
-           notes: str = "") -> ExperimentResult:
+           make: Callable[[float, np.random.Generator], Trial],
+           solvers: dict[str, Solver], trials: int, seed: int, opts: Options, claim: str,
+           notes: str = "", refined: Solver | None = None,
+           extra: dict | None = None) -> ExperimentResult:
+    if refined is not None and opts.refine:
+        solvers = {**solvers, REFINED: refined}
     errors: dict[str, list[list[float | None]]] = {k: [] for k in solvers}
+    opts.progress.add(len(x) * trials)
     for xv in x:
         per: dict[str, list[float | None]] = {k: [] for k in solvers}
         for t in range(trials):
             trial = make(xv, trial_rng(seed, t))
             for label, solve in solvers.items():
-                K = solve(trial)
+                K = solve(trial, opts)
                 per[label].append(None if K is None else intrinsics_error(trial.K, K))
+            opts.progress.update()
         for k in solvers:
             errors[k].append(per[k])
     series = [summarize(k, v, trials) for k, v in errors.items()]
-    return ExperimentResult(name, title, list(x), x_label, series, claim, notes)
+    return ExperimentResult(name, title, list(x), x_label, series, claim, notes,
+                            extra=extra or {})
+
+
+def _trial(code: str, opts: Options, **kw) -> Callable:
+    return lambda angle, ratio, noise, g: make_trial(code, angle, ratio, noise, g, opts, **kw)
 
 
 @experiment("ma-fig3", "pure rotation X-Y, 20 deg, noise 0..5 px (Hartley's linear method)")
-def fig3(trials: int, seed: int) -> ExperimentResult:
+def fig3(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    mk = _trial("X-Y", opts)
     return _sweep(
         "ma-fig3", "Ma et al. Fig. 3: pure rotation, axes X-Y, 20 deg", NOISE_LEVELS,
-        "noise sigma (px)",
-        lambda s, g: ma_protocol("X-Y", 20.0, 0.0, s, g),
-        {"rotation (Hartley)": _rotating, REFINED: _refined(_rotating_cal)},
-        trials, seed, "rotation: < 6 % at 5 px")
+        "noise sigma (px)", lambda s, g: mk(20.0, 0.0, s, g),
+        {"rotation (Hartley)": _K(rotating_cal)}, trials, seed, opts,
+        "rotation: < 6 % at 5 px", refined=_refined(rotating_cal))
 
 
 @experiment("ma-fig4", "pure-rotation method against the T/R ratio 0..0.5 at 2 px")
-def fig4(trials: int, seed: int) -> ExperimentResult:
+def fig4(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    mk = _trial("X-Y", opts)
     return _sweep(
         "ma-fig4", "Ma et al. Fig. 4: pure-rotation method with translation, X-Y, 2 px",
-        [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "T/R ratio",
-        lambda r, g: ma_protocol("X-Y", 20.0, r, 2.0, g),
-        {"rotation (Hartley)": _rotating, REFINED: _refined(_rotating_cal)},
-        trials, seed, "not robust to translation (error grows with T/R)",
-        "translation directions are random per trial")
+        [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "T/R ratio", lambda r, g: mk(20.0, r, 2.0, g),
+        {"rotation (Hartley)": _K(rotating_cal)}, trials, seed, opts,
+        "not robust to translation (error grows with T/R)",
+        "translation directions are random per trial", refined=_refined(rotating_cal))
 
 
 @experiment("ma-fig5", "parallel XX-YY-ZZ, 20 deg, T/R 1, noise 0..5 px, both F normalizations")
-def fig5(trials: int, seed: int) -> ExperimentResult:
+def fig5(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    mk = _trial("XX-YY-ZZ", opts)
     return _sweep(
         "ma-fig5", "Ma et al. Fig. 5: rotation parallel to translation, XX-YY-ZZ, 20 deg",
-        NOISE_LEVELS, "noise sigma (px)", lambda s, g: ma_protocol("XX-YY-ZZ", 20.0, 1.0, s, g),
-        {"parallel, non-isotropic F": _kruppa("parallel", "non-isotropic"),
-         "parallel, isotropic F": _kruppa("parallel", "isotropic"),
-         REFINED: _refined(_kruppa_cal("parallel", "non-isotropic"))},
-        trials, seed, "parallel: 5 % at 2 px; normalization helps a little")
+        NOISE_LEVELS, "noise sigma (px)", lambda s, g: mk(20.0, 1.0, s, g),
+        {"parallel, non-isotropic F": _K(kruppa_cal("parallel", "non-isotropic")),
+         "parallel, isotropic F": _K(kruppa_cal("parallel", "isotropic"))},
+        trials, seed, opts, "parallel: 5 % at 2 px; normalization helps a little",
+        refined=_refined(kruppa_cal("parallel", "non-isotropic")))
 
 
 @experiment("ma-fig6", "parallel case against the rotation angle at 2 px")
-def fig6(trials: int, seed: int) -> ExperimentResult:
+def fig6(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    mk = _trial("XX-YY-ZZ", opts)
     return _sweep(
         "ma-fig6", "Ma et al. Fig. 6: parallel case against the rotation angle, 2 px",
         [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0], "rotation angle (deg)",
-        lambda a, g: ma_protocol("XX-YY-ZZ", a, 1.0, 2.0, g),
-        {"parallel": _kruppa("parallel", "non-isotropic"),
-         REFINED: _refined(_kruppa_cal("parallel", "non-isotropic"))}, trials, seed,
-        "a minimum rotation angle is needed")
+        lambda a, g: mk(a, 1.0, 2.0, g),
+        {"parallel": _K(kruppa_cal("parallel", "non-isotropic"))}, trials, seed, opts,
+        "a minimum rotation angle is needed",
+        refined=_refined(kruppa_cal("parallel", "non-isotropic")))
 
 
-def _perpendicular(name: str, angle: float, trials: int, seed: int, claim: str
-                   ) -> ExperimentResult:
+def _perpendicular(name: str, angle: float, trials: int, seed: int, opts: Options,
+                   claim: str) -> ExperimentResult:
+    mk = _trial("XY-YZ-ZX", opts)
+    cal = kruppa_cal("perpendicular")
     return _sweep(
         name, f"Ma et al. Fig. {name[-1]}: rotation perpendicular to translation, XY-YZ-ZX, "
         f"{angle:g} deg", NOISE_LEVELS, "noise sigma (px)",
-        lambda s, g: ma_protocol("XY-YZ-ZX", angle, 1.0, s, g),
-        {"perpendicular (selected without ground truth)": _kruppa("perpendicular"),
-         "perpendicular (oracle: best candidate, as the paper)": _kruppa_oracle(
-             "perpendicular"),
-         REFINED: _refined(_kruppa_cal("perpendicular"))}, trials, seed, claim)
+        lambda s, g: mk(angle, 1.0, s, g),
+        {"perpendicular (selected without ground truth)": _K(cal),
+         "perpendicular (oracle: best candidate, as the paper)": _oracle(cal)},
+        trials, seed, opts, claim, refined=_refined(cal))
 
 
 @experiment("ma-fig7", "perpendicular XY-YZ-ZX, 20 deg, noise 0..5 px")
-def fig7(trials: int, seed: int) -> ExperimentResult:
-    return _perpendicular("ma-fig7", 20.0, trials, seed,
+def fig7(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    return _perpendicular("ma-fig7", 20.0, trials, seed, opts,
                           "perpendicular: needs < 0.5 px for 5 % at 20 degrees")
 
 
 @experiment("ma-fig8", "perpendicular XY-YZ-ZX, 30 deg, noise 0..5 px")
-def fig8(trials: int, seed: int) -> ExperimentResult:
-    return _perpendicular("ma-fig8", 30.0, trials, seed,
+def fig8(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    return _perpendicular("ma-fig8", 30.0, trials, seed, opts,
                           "at 30 degrees comparable to the parallel case at 20")
 
 
@@ -177,18 +213,74 @@ def phi_motions(phi_deg: float) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(e[k], np.cos(p) * e[k] + np.sin(p) * e[(k + 1) % 3]) for k in range(3)]
 
 
+def _real_part_perpendicular(trial: Trial, opts: Options) -> np.ndarray | None:
+    """The perpendicular algorithm with the *real part* of a complex eigenvalue pair of
+    ``F^T e^`` as the scale (instead of the modulus calibrate_kruppa uses): the comparison
+    behind the docs' "real-part penalty". Public pieces only: renormalize_fundamental,
+    kruppa_equations; all 2^n real choices, the positive-definite null vector of least
+    residual |M w| / |w|."""
+    size = trial.scene.image_size
+    S = solver_transform(opts.frame, size)
+    P = image_transform(size) @ S  # the solver's coordinates: x_solve = P x_pixels
+    Pi = np.linalg.inv(P)
+    Fs = [Pi.T @ F @ Pi for F in trial.fundamentals("isotropic")]
+    Fs = [F / np.linalg.norm(F) for F in Fs]
+    choices: list[list[float]] = []
+    for F in Fs:
+        r = renormalize_fundamental(F, "perpendicular")
+        if r.imag[0] != 0:  # complex pair: its real part, one candidate
+            re = np.sign(r.scales[0]) * np.sqrt(max(r.scales[0] ** 2 - r.imag[0] ** 2, 0.0))
+            choices.append([float(re)])
+        else:
+            choices.append(list(r.scales))
+    best, best_res = None, np.inf
+    for combo in np.array(np.meshgrid(*choices)).reshape(len(Fs), -1).T:
+        if np.any(combo == 0):
+            continue
+        M = np.vstack([kruppa_equations(F, scale=lam) for F, lam in zip(Fs, combo)])
+        _, sv, Vt = np.linalg.svd(M)
+        w6 = Vt[-1]
+        W = np.array([[w6[0], w6[1], w6[2]], [w6[1], w6[3], w6[4]], [w6[2], w6[4], w6[5]]])
+        W = -W if np.trace(W) < 0 else W
+        if is_positive_definite(W) and sv[-1] < best_res:
+            best, best_res = W, sv[-1]
+    if best is None:
+        return None
+    K = np.linalg.solve(P, intrinsics_from_diac(best))
+    return K / K[2, 2]
+
+
+def _complex_fraction(F: list[np.ndarray]) -> float:
+    return float(np.mean([renormalize_fundamental(f, "perpendicular").imag[0] != 0 for f in F]))
+
+
 @experiment("ma-fig10", "both linear algorithms against the axis-translation angle phi")
-def fig10(trials: int, seed: int) -> ExperimentResult:
-    return _sweep(
+def fig10(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    phis = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0]
+    res = _sweep(
         "ma-fig10", "Ma et al. Fig. 10: error against phi (rotation axis vs translation), 2 px",
-        [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0], "phi (deg)",
-        lambda p, g: ma_protocol("phi", 20.0, 1.0, 2.0, g, motions=phi_motions(p)),
-        {"parallel algorithm": _kruppa("parallel"),
-         "perpendicular algorithm": _kruppa("perpendicular")}, trials, seed,
-        "both algorithms close for phi <= 50 degrees, then the perpendicular one degrades",
+        phis, "phi (deg)",
+        lambda p, g: make_trial("phi", 20.0, 1.0, 2.0, g, opts, motions=phi_motions(p)),
+        {"parallel algorithm": _K(kruppa_cal("parallel")),
+         "perpendicular algorithm": _K(kruppa_cal("perpendicular")),
+         "perpendicular, real part of complex eigenvalues": _real_part_perpendicular},
+        trials, seed, opts,
+        "both algorithms close for phi <= 50 degrees, then the perpendicular one degrades; "
+        "the eigenvalues of F^T e^ are complex for phi <= 50 and real beyond",
         "pair k: rotation about e_k, translation cos(phi) e_k + sin(phi) e_(k+1)")
-
-
+    # the eigenvalue transition: fraction of F whose F^T e^ has a complex pair
+    exact, noisy = [], []
+    for p in phis:
+        fe, fn = [], []
+        for t in range(trials):
+            tr = make_trial("phi", 20.0, 1.0, 2.0, trial_rng(seed, t), opts,
+                            motions=phi_motions(p))
+            fe.append(_complex_fraction(tr.exact_fundamentals()))
+            fn.append(_complex_fraction(tr.fundamentals()))
+        exact.append(float(np.mean(fe)))
+        noisy.append(float(np.mean(fn)))
+    res.extra.update(complex_fraction_exact=exact, complex_fraction_noisy=noisy)
+    return res
 def _random_motion(kind: str, g: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A rotation axis and a translation direction of the given class (unit vectors)."""
     u = g.normal(size=3)
@@ -206,16 +298,14 @@ PAPER_TABLE1 = {"general": (2, 3), "parallel": (2, 2), "perpendicular": (1, 2)}
 
 
 @experiment("ma-table1", "constraints per F by motion class, measured beside Table I", 20)
-def table1(trials: int, seed: int) -> ExperimentResult:
-    from .. import count_kruppa_constraints
-
+def table1(trials: int, seed: int, opts: Options) -> ExperimentResult:
     rows = []
     for case, (paper_u, paper_n) in PAPER_TABLE1.items():
         counts_u, counts_n = [], []
         for t in range(trials):
             g = trial_rng(seed, t)
-            trial = ma_protocol(case, float(g.uniform(10, 60)), 1.0, 0.0, g,
-                                motions=[_random_motion(case, g)])
+            trial = make_trial(case, float(g.uniform(10, 60)), 1.0, 0.0, g, opts,
+                               motions=[_random_motion(case, g)])
             F = trial.exact_fundamentals()[0]
             counts_u.append(count_kruppa_constraints(F, trial.K, normalized=False).count)
             counts_n.append(count_kruppa_constraints(F, trial.K, normalized=True).count)
@@ -248,9 +338,6 @@ def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
     """Ranks of the Jacobians, in the 6 entries of omega^-1 at the truth, of the scale-free
     Kruppa equations (8) alone, stacked with the extra equation (14)/(15), and of (15)
     alone (non-zero: the extra equation does constrain omega, just nothing new)."""
-    from ..geometry import hat, vee
-    from ..geometry.conics import sym_from_vec, vec_from_sym
-
     Es = [K.T @ F @ K for F in Fs]  # calibrated frame: the solution is omega^-1 = I (Lemma 3)
 
     def kruppa(v: np.ndarray) -> np.ndarray:
@@ -286,7 +373,7 @@ def _eq15_ranks(Fs: list[np.ndarray], K: np.ndarray, tol: float = 1e-6
 
 
 @experiment("ma-eq15", "the extra equation (14)/(15) is dependent on Kruppa's equations", 20)
-def eq15(trials: int, seed: int) -> ExperimentResult:
+def eq15(trials: int, seed: int, opts: Options) -> ExperimentResult:
     rows = []
     for case in ("general", "parallel", "perpendicular"):
         for n in (1, 2):
@@ -295,8 +382,8 @@ def eq15(trials: int, seed: int) -> ExperimentResult:
             alone = set()
             for t in range(trials):
                 g = trial_rng(seed, t)
-                trial = ma_protocol(case, float(g.uniform(10, 60)), 1.0, 0.0, g,
-                                    motions=[_random_motion(case, g) for _ in range(n)])
+                trial = make_trial(case, float(g.uniform(10, 60)), 1.0, 0.0, g, opts,
+                                   motions=[_random_motion(case, g) for _ in range(n)])
                 rk, rb, re_ = _eq15_ranks(trial.exact_fundamentals(), trial.K)
                 ranks.add((rk, rb))
                 alone.add(re_)

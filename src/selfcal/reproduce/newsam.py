@@ -7,7 +7,7 @@ import numpy as np
 
 from ..fundamental import fundamental_8pt
 from ..simulation import add_noise, verging_stereo_head
-from ._runner import ExperimentResult, Series, experiment, summarize, trial_rng
+from ._runner import ExperimentResult, Options, Series, experiment, summarize, trial_rng
 
 
 def _random_fundamentals(n: int, g: np.random.Generator
@@ -31,7 +31,7 @@ def _random_fundamentals(n: int, g: np.random.Generator
 
 
 @experiment("newsam-mu-roots", "how often the roots of eq. (39) satisfy mu1 < -1 < mu2", 10000)
-def mu_roots(trials: int, seed: int) -> ExperimentResult:
+def mu_roots(trials: int, seed: int, opts: Options) -> ExperimentResult:
     from .. import Status, shared_focal_from_fundamental
 
     g = np.random.default_rng(np.random.SeedSequence([seed, 39]))
@@ -57,7 +57,7 @@ def mu_roots(trials: int, seed: int) -> ExperimentResult:
 
 @experiment("newsam-degeneracy",
             "a stereo head tilted through the coplanar-axes configuration (class i)", 100)
-def degeneracy(trials: int, seed: int) -> ExperimentResult:
+def degeneracy(trials: int, seed: int, opts: Options) -> ExperimentResult:
     from .. import focal_lengths_from_fundamental, shared_focal_from_fundamental
 
     elevations = [-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0]
