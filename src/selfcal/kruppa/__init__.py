@@ -8,10 +8,12 @@ from .calibrate import calibrate_kruppa
 from .chirality import select_by_chirality
 from .classify import classify_motion
 from .equations import Renormalization, kruppa_equations, renormalize_fundamental
+from .two_rotations import calibrate_two_rotations
 
 __all__ = [
     "Renormalization",
     "calibrate_kruppa",
+    "calibrate_two_rotations",
     "classify_motion",
     "kruppa_equations",
     "renormalize_fundamental",

@@ -31,7 +31,10 @@ from ..geometry import (
     vee,
 )
 from ..geometry.conics import sym_from_vec, vec_from_sym
+from ..kruppa import calibrate_two_rotations
+from ..kruppa.chirality import chirality_counts
 from ..results import Calibration
+from ..simulation import Scene
 from ._runner import ExperimentResult, Options, experiment, summarize, trial_rng
 from .protocol import (
     Trial,
@@ -40,6 +43,7 @@ from .protocol import (
     solver_transform,
     to_solver_fundamental,
     to_solver_homography,
+    to_solver_points,
 )
 
 NOISE_LEVELS = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0]
@@ -281,6 +285,91 @@ def fig10(trials: int, seed: int, opts: Options) -> ExperimentResult:
         noisy.append(float(np.mean(fn)))
     res.extra.update(complex_fraction_exact=exact, complex_fraction_noisy=noisy)
     return res
+def _lines_points(n: int, g: np.random.Generator, scene: Scene) -> np.ndarray:
+    """Figure 2's rig: ``n`` points on three random lines through the cloud, spread
+    log-uniformly out to 1e5 focal units, kept where every camera sees them in front."""
+    pts = []
+    for _ in range(3):
+        p0 = np.array([0.0, 0.0, 250.0]) + g.normal(size=3) * 50.0
+        d = g.normal(size=3)
+        d[2] = abs(d[2]) + 0.5
+        d /= np.linalg.norm(d)
+        s = np.exp(g.uniform(0.0, np.log(1e5), n // 3 + 1)) * g.choice([-1.0, 1.0], n // 3 + 1)
+        pts.append(p0 + s[:, None] * d)
+    X = np.vstack(pts)
+    Xc = [X @ R.T + t for R, t in zip(scene.rotations, scene.translations)]
+    return X[np.all([x[:, 2] > 1.0 for x in Xc], axis=0)]
+
+
+THM4_POINTS = [10, 30, 90]
+
+
+@experiment("ma-thm4", "Theorem 4 / Fig. 2: K from two rotations by chirality", 20)
+def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    """Two special motions give 4 < 5 Kruppa constraints (calibrate_kruppa:
+    RANK_DEFICIENT); :func:`selfcal.kruppa.calibrate_two_rotations` takes the fifth from
+    chirality. Noise-free, as the theorem; the x axis is the number of points."""
+    cases = {"parallel XX-YY, point cloud of section 4": ("XX-YY", False),
+             "parallel XX-YY, three lines (Fig. 2)": ("XX-YY", True),
+             "perpendicular XY-YZ, three lines (Fig. 2)": ("XY-YZ", True)}
+    errs = {k: [] for k in cases}
+    spread = {k: [] for k in cases}
+    inside = {k: [] for k in cases}
+    kruppa_status: set[str] = set()
+    opts.progress.add(len(THM4_POINTS) * trials * len(cases))
+    for n in THM4_POINTS:
+        e = {k: [] for k in cases}
+        sp = {k: [] for k in cases}
+        ins = {k: [] for k in cases}
+        for t in range(trials):
+            for label, (code, lines) in cases.items():
+                g = trial_rng(seed, t)
+                tr = make_trial(code, 20.0, 1.0, 0.0, g, opts, n_points=n)
+                scene = tr.scene
+                if lines:
+                    scene = Scene(points=_lines_points(n, g, scene), Ks=scene.Ks,
+                                  rotations=scene.rotations, translations=scene.translations,
+                                  image_size=scene.image_size, name="three lines")
+                obs = [scene.project(i) for i in range(scene.n_views)]
+                pairs = [(obs[i], obs[j]) for i, j in tr.pairs]
+                Fs = [scene.fundamental(i, j) for i, j in tr.pairs]
+                S = solver_transform(opts.frame, scene.image_size)
+                cal = calibrate_two_rotations(
+                    [to_solver_fundamental(F, S) for F in Fs],
+                    [to_solver_points(a, S) for a, _ in pairs],
+                    [to_solver_points(b, S) for _, b in pairs], code_motion(code),
+                    image_size=scene.image_size, num_samples=180)
+                kruppa_status.add(str(calibrate_kruppa(Fs, image_size=scene.image_size).status))
+                if cal:
+                    e[label].append(intrinsics_error(scene.Ks[0], from_solver(cal.K, S)))
+                    sc = cal.diagnostics.scores
+                    sp[label].append(sc["interval_spread_percent"])
+                    truth = sum(b for _, b in chirality_counts(scene.Ks[0], Fs, pairs))
+                    ins[label].append(truth == sc["min_behind"])
+                else:
+                    e[label].append(None)
+                opts.progress.update()
+        for k in cases:
+            errs[k].append(e[k])
+            spread[k].append(float(np.median(sp[k])) if sp[k] else float("nan"))
+            inside[k].append(float(np.mean(ins[k])) if ins[k] else float("nan"))
+    return ExperimentResult(
+        "ma-thm4", "Ma et al. Theorem 4 / Fig. 2: calibration from two rotations by chirality",
+        [float(n) for n in THM4_POINTS], "points", [summarize(k, v, trials)
+                                                     for k, v in errs.items()],
+        "K is uniquely determined by two independent rotations if enough points are "
+        "available (Theorem 4, Figure 2)",
+        "noise-free, 20 deg, T/R 1; the estimate is the middle of the interval of the "
+        "one-parameter Kruppa family that chirality keeps; calibrate_kruppa on the same two "
+        "F: " + ", ".join(sorted(kruppa_status)),
+        extra={"interval_spread_percent_median": spread, "truth_inside_interval": inside,
+               "calibrate_kruppa_status": sorted(kruppa_status)})
+
+
+def code_motion(code: str) -> str:
+    return "parallel" if code.split("-")[0][0] == code.split("-")[0][-1] else "perpendicular"
+
+
 def _random_motion(kind: str, g: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A rotation axis and a translation direction of the given class (unit vectors)."""
     u = g.normal(size=3)
