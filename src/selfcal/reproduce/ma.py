@@ -28,6 +28,7 @@ from ..geometry import (
     intrinsics_error,
     intrinsics_from_diac,
     is_positive_definite,
+    rotation_about,
     vee,
 )
 from ..geometry.conics import sym_from_vec, vec_from_sym
@@ -368,6 +369,73 @@ def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
 
 def code_motion(code: str) -> str:
     return "parallel" if code.split("-")[0][0] == code.split("-")[0][-1] else "perpendicular"
+
+
+def orbit_scene(g: np.random.Generator, K: np.ndarray) -> Scene:
+    """Figure 1: two consecutive orbital motions with independent rotations about the
+    centre ``c = (0, 0, 250)`` of a globe, the optical axis always through ``c``.
+
+    View k is view 0 rotated about ``c``: centre ``c + Q_k (C_0 - c)``, orientation
+    ``Q_k^T``, with ``Q_1`` and ``Q_2 = Q' Q_1`` about independent random axes through ``c``
+    by 10-30 degrees each. Every relative motion is then a rotation about ``c``.
+    """
+    c = np.array([0.0, 0.0, 250.0])
+    X = c + g.normal(size=(50, 3)) * 40.0
+    Qs = [np.eye(3)]
+    for _ in range(2):
+        axis = g.normal(size=3)
+        Qs.append(rotation_about(axis / np.linalg.norm(axis),
+                                 np.radians(g.uniform(10.0, 30.0))) @ Qs[-1])
+    Rs = [Q.T for Q in Qs]
+    ts = [-R @ (c + Q @ (-c)) for R, Q in zip(Rs, Qs)]
+    return Scene(points=X, Ks=(K, K, K), rotations=tuple(Rs), translations=tuple(ts),
+                 image_size=(500, 500), name="two orbital motions")
+
+
+@experiment("ma-fig1", "Fig. 1: two orbital motions, constraints from 2 and 3 pairwise F", 20)
+def fig1(trials: int, seed: int, opts: Options) -> ExperimentResult:
+    sets = {"2 F (views 0-1, 1-2)": [(0, 1), (1, 2)],
+            "3 F (all pairs)": [(0, 1), (1, 2), (0, 2)]}
+    rows = []
+    opts.progress.add(trials)
+    acc: dict[str, dict[str, set]] = {k: {"per_F_unnormalized": set(),
+                                          "per_F_normalized": set(), "unnormalized": set(),
+                                          "normalized": set(), "status": set()}
+                                      for k in sets}
+    for t in range(trials):
+        scene = orbit_scene(trial_rng(seed, t), opts.K)
+        for name, pairs in sets.items():
+            Fs = np.array([scene.fundamental(i, j) for i, j in pairs])
+            a = acc[name]
+            a["per_F_unnormalized"].add(tuple(
+                count_kruppa_constraints(F, scene.Ks[0], normalized=False).count for F in Fs))
+            a["per_F_normalized"].add(tuple(
+                count_kruppa_constraints(F, scene.Ks[0], normalized=True).count for F in Fs))
+            a["unnormalized"].add(count_kruppa_constraints(Fs, scene.Ks[0],
+                                                           normalized=False).count)
+            a["normalized"].add(count_kruppa_constraints(Fs, scene.Ks[0],
+                                                         normalized=True).count)
+            a["status"].add(str(calibrate_kruppa(list(Fs), motion="perpendicular",
+                                                 image_size=scene.image_size).status))
+        opts.progress.update()
+    for name, a in acc.items():
+        rows.append({"fundamentals": name,
+                     "per_F_unnormalized": sorted(a["per_F_unnormalized"]),
+                     "per_F_normalized": sorted(a["per_F_normalized"]),
+                     "stacked_unnormalized": sorted(a["unnormalized"]),
+                     "stacked_normalized": sorted(a["normalized"]),
+                     "calibrate_kruppa_perpendicular": sorted(a["status"]),
+                     "trials": trials})
+    return ExperimentResult(
+        "ma-fig1", "Ma et al. Fig. 1: two consecutive orbital motions", [], "", [],
+        "unnormalized 1 + 1 + 2 = 4 constraints from the three pairwise F; renormalized "
+        "2 + 2 + 2 >= 5",
+        "exact F, globe of 50 points about c = (0, 0, 250), rotations of 10-30 deg about "
+        "independent random axes through c; counts are Jacobian ranks at the truth "
+        "(selfcal.count_kruppa_constraints), stacked = all F jointly. Every motion of an "
+        "orbit fixes c, so w = K K^T + a (K c)(K c)^T solves all its Kruppa equations "
+        "(docs/kruppa.md): 4 is the most any number of pairwise F of one orbit can give",
+        rows=rows)
 
 
 def _random_motion(kind: str, g: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
