@@ -11,9 +11,11 @@ from ._runner import (
     Series,
     parse_intrinsics,
     run_experiment,
+    trial_rng,
     write_csv,
     write_plot,
 )
 
 __all__ = ["EXPERIMENTS", "FRAMES", "PAIRINGS", "ExperimentResult", "Options", "Progress",
-           "Series", "parse_intrinsics", "run_experiment", "write_csv", "write_plot"]
+           "Series", "parse_intrinsics", "run_experiment", "trial_rng", "write_csv",
+           "write_plot"]

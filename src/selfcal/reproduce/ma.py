@@ -284,8 +284,31 @@ def fig10(trials: int, seed: int, opts: Options) -> ExperimentResult:
             fn.append(_complex_fraction(tr.fundamentals()))
         exact.append(float(np.mean(fe)))
         noisy.append(float(np.mean(fn)))
-    res.extra.update(complex_fraction_exact=exact, complex_fraction_noisy=noisy)
+    res.extra.update(complex_fraction_exact=exact, complex_fraction_noisy=noisy,
+                     real_from_phi_deg=_transition_angles(seed, opts))
     return res
+
+
+def _transition_angles(seed: int, opts: Options) -> list[float]:
+    """Per pair k of Figure 9, the phi (deg, to 0.01) above which the non-zero eigenvalues
+    of ``F^T e^`` of the exact F are real (bisection; complex at 0, real at 90)."""
+
+    def is_complex(phi: float, k: int) -> bool:
+        tr = make_trial("phi", 20.0, 1.0, 0.0, trial_rng(seed, 0), opts,
+                        motions=phi_motions(phi))
+        return _complex_fraction([tr.exact_fundamentals()[k]]) == 1.0
+
+    out = []
+    for k in range(3):
+        lo, hi = 0.0, 90.0
+        if not is_complex(lo, k) or is_complex(hi, k):
+            out.append(float("nan"))
+            continue
+        while hi - lo > 0.01:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if is_complex(mid, k) else (lo, mid)
+        out.append(round(hi, 2))
+    return out
 def _lines_points(n: int, g: np.random.Generator, scene: Scene) -> np.ndarray:
     """Figure 2's rig: ``n`` points on three random lines through the cloud, spread
     log-uniformly out to 1e5 focal units, kept where every camera sees them in front."""

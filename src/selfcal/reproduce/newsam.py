@@ -311,4 +311,4 @@ def lstsq(trials: int, seed: int, opts: Options) -> ExperimentResult:
         "equal (26) exactly; they differ only on F that are not rank 2. Hartley's SVD method "
         "and Pan et al.'s cubics are cited in one sentence each, which is not enough to "
         "implement them; Bougnoux's closed form stands in as the closed-form peer",
-        y_label="mean error of f1 and f2, %")
+        y_label="mean error of the focal lengths f1 and f2, %")

@@ -1,0 +1,199 @@
+"""The numbers of docs/reproduction.md, generated from the committed JSON of docs/figures.
+
+Every table of that page between ``<!-- BEGIN generated: KEY -->`` and
+``<!-- END generated: KEY -->`` is the output of :func:`section` for ``KEY`` on the JSON in
+``docs/figures`` (pixels, the papers' frame) and ``docs/figures/preconditioned``; the test
+suite re-renders the page and compares, so the prose tables cannot drift from the data.
+Regenerate after a new run of the documented loop with::
+
+    python -m selfcal.reproduce.report docs/reproduction.md docs/figures
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["CLAIMS", "Claim", "render", "section"]
+
+_MARK = re.compile(r"(<!-- BEGIN generated: (?P<key>[^ ]+) -->\n)(?P<body>.*?)"
+                   r"(<!-- END generated: (?P=key) -->)", re.S)
+
+
+def _num(v: Any, digits: int = 2) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    return f"{v:.{digits}f}"
+
+
+def _load(figdir: Path, name: str) -> dict[str, Any]:
+    return json.loads((figdir / f"{name}.json").read_text())
+
+
+def _series(d: dict[str, Any], label: str) -> dict[str, Any]:
+    for s in d["series"]:
+        if s["label"] == label:
+            return s
+    raise KeyError(f"{d['experiment']}: no series {label!r}")
+
+
+def _interval(d: dict[str, Any], label: str, i: int) -> str:
+    iv = d.get("mean_interval", {}).get(label)
+    if not iv or len(d.get("seeds", [])) < 2:
+        return ""
+    lo, hi = iv[i]
+    return f" [{_num(lo)}-{_num(hi)}]"
+
+
+def cell(d: dict[str, Any], label: str, i: int, *, spread: bool = True) -> str:
+    """``mean / median [min-max of the mean over seeds] (failed)`` of one point."""
+    s = _series(d, label)
+    n_failed = s["failures"][i]
+    mean = s["mean_error"][i]
+    if mean is None or not math.isfinite(mean):
+        return f"– (all {n_failed} failed)"
+    txt = f"{_num(s['mean_error'][i])} / {_num(s['median_error'][i])}"
+    if spread:
+        txt += _interval(d, label, i)
+    return txt + (f" ({n_failed})" if n_failed else "")
+
+
+def figure_table(d: dict[str, Any], columns: dict[str, str] | None = None,
+                 extra: dict[str, str] | None = None) -> str:
+    """One row per x: every series (or ``columns``: label -> header) and ``extra`` keys."""
+    columns = columns or {s["label"]: s["label"] for s in d["series"]}
+    heads = [d["x_label"], *columns.values(), *(extra or {}).values()]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for i, x in enumerate(d["x"]):
+        cells = [f"{x:g}"] + [cell(d, lab, i) for lab in columns]
+        cells += [_num(d[k][i], 3) for k in (extra or {})]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def rows_table(d: dict[str, Any], keys: list[str] | None = None) -> str:
+    rows = d["rows"]
+    keys = keys or list(rows[0])
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        lines.append("| " + " | ".join(
+            _num(r[k], 4) if isinstance(r[k], float) else str(r[k]) for k in keys) + " |")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One row of the "paper vs ours" table: a number of one series at one x, in both
+    frames (``frames=False``: a frame-free experiment, one number)."""
+
+    claim: str
+    experiment: str
+    label: str
+    x: float
+    verdict: str
+    frames: bool = True
+
+
+CLAIMS = [
+    Claim("rotation: < 6 % at 5 px (Fig. 3)", "ma-fig3", "rotation (Hartley)", 5.0,
+          "holds in both frames"),
+    Claim("rotation method not robust to translation (Fig. 4): at T/R 0.5", "ma-fig4",
+          "rotation (Hartley)", 0.5, "holds"),
+    Claim("parallel: 5 % at 2 px (Fig. 5)", "ma-fig5", "parallel, non-isotropic F", 2.0,
+          "holds in pixels (the paper's number); preconditioning halves it"),
+    Claim("Fig. 5, isotropic normalization of F, 5 px", "ma-fig5", "parallel, isotropic F",
+          5.0, "non-isotropic helps a little at high noise, within the seed spread"),
+    Claim("parallel needs a minimum rotation angle (Fig. 6): 5 deg", "ma-fig6", "parallel",
+          5.0, "holds"),
+    Claim("parallel, Fig. 6 at 40 deg", "ma-fig6", "parallel", 40.0, "holds"),
+    Claim("perpendicular: needs < 0.5 px for 5 % at 20 deg (Fig. 7): at 1 px", "ma-fig7",
+          "perpendicular (selected without ground truth)", 1.0, "see the Fig. 7 section"),
+    Claim("Fig. 7 at 2 px", "ma-fig7", "perpendicular (selected without ground truth)", 2.0,
+          "see the Fig. 7 section"),
+    Claim("at 30 deg comparable to parallel at 20 deg (Fig. 8): at 2 px", "ma-fig8",
+          "perpendicular (selected without ground truth)", 2.0,
+          "compare with Fig. 5 at 2 px above"),
+    Claim("Fig. 10: both close for phi <= 50 deg: parallel at 50", "ma-fig10",
+          "parallel algorithm", 50.0, "see the Fig. 10 section"),
+    Claim("Fig. 10: perpendicular algorithm at 50", "ma-fig10", "perpendicular algorithm",
+          50.0, "see the Fig. 10 section"),
+    Claim("Fig. 10: perpendicular with the real part of complex eigenvalues, phi = 0",
+          "ma-fig10", "perpendicular, real part of complex eigenvalues", 0.0,
+          "the modulus (row below) is better: the paper's reading"),
+    Claim("Fig. 10: perpendicular (modulus), phi = 0", "ma-fig10", "perpendicular algorithm",
+          0.0, "equals the parallel algorithm at phi = 0"),
+]
+
+
+def claims_table(figdir: Path) -> str:
+    lines = ["| claim (paper) | pixels (the paper's frame) | preconditioned | verdict |",
+             "|---|---|---|---|"]
+    for c in CLAIMS:
+        vals = []
+        for sub in (["", "preconditioned"] if c.frames else [""]):
+            d = _load(figdir / sub if sub else figdir, c.experiment)
+            vals.append(cell(d, c.label, d["x"].index(c.x)))
+        if not c.frames:
+            vals.append("(frame-free)")
+        lines.append(f"| {c.claim} | {vals[0]} | {vals[1]} | {c.verdict} |")
+    return "\n".join(lines)
+
+
+def _both(figdir: Path, name: str, columns: dict[str, str] | None = None,
+          extra: dict[str, str] | None = None) -> str:
+    out = []
+    for sub, title in (("", "pixels (the paper's frame)"), ("preconditioned",
+                                                            "preconditioned")):
+        path = figdir / sub if sub else figdir
+        if not (path / f"{name}.json").is_file():
+            continue
+        out.append(f"*{title}:*\n\n" + figure_table(_load(path, name), columns, extra))
+    return "\n\n".join(out)
+
+
+def section(key: str, figdir: Path) -> str:
+    """The generated markdown for one marked region of docs/reproduction.md."""
+    figdir = Path(figdir)
+    if key == "claims":
+        return claims_table(figdir)
+    kind, _, name = key.partition(":")
+    if kind == "figure":
+        extra = {"ma-fig10": {"complex_fraction_exact": "complex F^T e^, exact F",
+                              "complex_fraction_noisy": "complex, noisy F"},
+                 "newsam-degeneracy": {"class_i_score_median": "class (i) score",
+                                       "class_ii_score_median": "class (ii) score"},
+                 "newsam-class-ii": {"class_i_score_median": "class (i) score",
+                                     "class_ii_score_median": "class (ii) score"}}.get(name)
+        if name == "ma-thm4":
+            d = _load(figdir, name)
+            flat = dict(d)
+            for lab in [s["label"] for s in d["series"]]:
+                flat[f"spread:{lab}"] = d["interval_spread_percent_median"][lab]
+            return figure_table(flat, extra={f"spread:{s['label']}": f"interval, {s['label']}"
+                                             for s in d["series"]})
+        return _both(figdir, name, extra=extra)
+    if kind == "rows":
+        return rows_table(_load(figdir, name))
+    raise KeyError(f"unknown generated section {key!r}")
+
+
+def render(text: str, figdir: Path) -> str:
+    """``text`` with every generated region replaced by its current content."""
+    return _MARK.sub(lambda m: m.group(1) + section(m.group("key"), figdir) + "\n"
+                     + m.group(4), text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    doc, figdir = (argv or sys.argv[1:])[:2]
+    p = Path(doc)
+    p.write_text(render(p.read_text(), Path(figdir)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
