@@ -310,22 +310,28 @@ def _transition_angles(seed: int, opts: Options) -> list[float]:
         out.append(round(hi, 2))
     return out
 def _lines_points(n: int, g: np.random.Generator, scene: Scene) -> np.ndarray:
-    """Figure 2's rig: ``n`` points on three random lines through the cloud, spread
-    log-uniformly out to 1e5 focal units, kept where every camera sees them in front."""
+    """Figure 2's rig: about ``n`` points (``n // 3 + 1`` per line) on three random lines
+    through the cloud, spread log-uniformly out to 1e5 focal units on both sides, all in
+    front of every camera (drawn until enough are)."""
+    per = n // 3 + 1
     pts = []
     for _ in range(3):
         p0 = np.array([0.0, 0.0, 250.0]) + g.normal(size=3) * 50.0
         d = g.normal(size=3)
         d[2] = abs(d[2]) + 0.5
         d /= np.linalg.norm(d)
-        s = np.exp(g.uniform(0.0, np.log(1e5), n // 3 + 1)) * g.choice([-1.0, 1.0], n // 3 + 1)
-        pts.append(p0 + s[:, None] * d)
-    X = np.vstack(pts)
-    Xc = [X @ R.T + t for R, t in zip(scene.rotations, scene.translations)]
-    return X[np.all([x[:, 2] > 1.0 for x in Xc], axis=0)]
+        kept = np.empty((0, 3))
+        while len(kept) < per:
+            s = np.exp(g.uniform(0.0, np.log(1e5), 4 * per)) * g.choice([-1.0, 1.0], 4 * per)
+            X = p0 + s[:, None] * d
+            front = np.all([(X @ R.T + t)[:, 2] > 1.0
+                            for R, t in zip(scene.rotations, scene.translations)], axis=0)
+            kept = np.vstack([kept, X[front]])
+        pts.append(kept[:per])
+    return np.vstack(pts)
 
 
-THM4_POINTS = [10, 30, 90]
+THM4_POINTS = [12, 30, 90]
 
 
 @experiment("ma-thm4", "Theorem 4 / Fig. 2: K from two rotations by chirality", 20)
