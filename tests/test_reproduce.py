@@ -28,7 +28,7 @@ from selfcal.reproduce import (
     write_plot,
 )
 from selfcal.reproduce.ma import kruppa_cal
-from selfcal.reproduce.protocol import make_trial, solver_transform
+from selfcal.reproduce.protocol import make_trial, solver_frame
 from selfcal.simulation import MA_INTRINSICS, ma_protocol
 
 FEW_TRIALS = 2
@@ -116,8 +116,8 @@ def test_pixel_frame_solves_the_pixel_system():
     pix = kruppa_cal("parallel")(trial, Options(frame="pixels"))[0]
     np.testing.assert_allclose(pre, direct.K, rtol=1e-12)
     assert intrinsics_error(pre, pix) > 1e-3
-    S = solver_transform("pixels", size)
-    np.testing.assert_allclose(image_transform(size) @ S, np.eye(3), atol=1e-15)
+    S, solver_size = solver_frame("pixels", size)
+    np.testing.assert_allclose(image_transform(solver_size) @ S, np.eye(3), atol=1e-15)
 
 
 def test_preconditioning_maps_the_papers_camera_to_almost_the_identity():

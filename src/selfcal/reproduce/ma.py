@@ -41,7 +41,7 @@ from .protocol import (
     Trial,
     from_solver,
     make_trial,
-    solver_transform,
+    solver_frame,
     to_solver_fundamental,
     to_solver_homography,
     to_solver_points,
@@ -62,9 +62,9 @@ def _in_pixels(cal: Calibration, S: np.ndarray) -> tuple[np.ndarray | None, list
 def rotating_cal(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[np.ndarray]]:
     """Hartley's linear method in the run's frame."""
     size = trial.scene.image_size
-    S = solver_transform(opts.frame, size)
+    S, solver_size = solver_frame(opts.frame, size)
     cal = calibrate_rotating([to_solver_homography(H, S) for H in trial.homographies()],
-                             image_size=size)
+                             image_size=solver_size)
     return _in_pixels(cal, S)
 
 
@@ -74,9 +74,9 @@ def kruppa_cal(motion: str, normalization: str = "isotropic"
 
     def solve(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[np.ndarray]]:
         size = trial.scene.image_size
-        S = solver_transform(opts.frame, size)
+        S, solver_size = solver_frame(opts.frame, size)
         Fs = [to_solver_fundamental(F, S) for F in trial.fundamentals(normalization)]
-        return _in_pixels(calibrate_kruppa(Fs, motion=motion, image_size=size), S)
+        return _in_pixels(calibrate_kruppa(Fs, motion=motion, image_size=solver_size), S)
 
     return solve
 
@@ -225,8 +225,8 @@ def _real_part_perpendicular(trial: Trial, opts: Options) -> np.ndarray | None:
     kruppa_equations; all 2^n real choices, the positive-definite null vector of least
     residual |M w| / |w|."""
     size = trial.scene.image_size
-    S = solver_transform(opts.frame, size)
-    P = image_transform(size) @ S  # the solver's coordinates: x_solve = P x_pixels
+    S, solver_size = solver_frame(opts.frame, size)
+    P = image_transform(solver_size) @ S  # the solver's coordinates: x_solve = P x_pixels
     Pi = np.linalg.inv(P)
     Fs = [Pi.T @ F @ Pi for F in trial.fundamentals("isotropic")]
     Fs = [F / np.linalg.norm(F) for F in Fs]
@@ -363,12 +363,12 @@ def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
                 obs = [scene.project(i) for i in range(scene.n_views)]
                 pairs = [(obs[i], obs[j]) for i, j in tr.pairs]
                 Fs = [scene.fundamental(i, j) for i, j in tr.pairs]
-                S = solver_transform(opts.frame, scene.image_size)
+                S, solver_size = solver_frame(opts.frame, scene.image_size)
                 cal = calibrate_two_rotations(
                     [to_solver_fundamental(F, S) for F in Fs],
                     [to_solver_points(a, S) for a, _ in pairs],
                     [to_solver_points(b, S) for _, b in pairs], code_motion(code),
-                    image_size=scene.image_size, num_samples=180)
+                    image_size=solver_size, num_samples=180)
                 kruppa_status.add(str(calibrate_kruppa(Fs, image_size=scene.image_size).status))
                 if cal:
                     e[label].append(intrinsics_error(scene.Ks[0], from_solver(cal.K, S)))

@@ -7,9 +7,9 @@ solving its linear system. That choice is not innocent on the paper's camera: it
 ``A = [[250, 0, 250], [0, 250, 250], [0, 0, 1]]`` of a 500x500 image to exactly the identity,
 where, for instance, the parallel renormalization is exact for every motion (docs). The
 paper solved in pixels. To solve in pixels with the public calibrators, the inputs are handed
-over in the coordinates ``x_in = S x`` with ``S = image_transform(size)^-1``: the calibrator's
-own preconditioning then undoes ``S`` and its system is the pixel one; its answer is mapped
-back by ``K = S^-1 K_in``.
+over in the coordinates ``x_in = S x`` with an image size whose preconditioner is ``S^-1``
+(:func:`solver_frame`): the calibrator's own preconditioning then undoes ``S`` and its system is
+the pixel one; its answer is mapped back by ``K = S^-1 K_in``.
 """
 
 from __future__ import annotations
@@ -24,19 +24,26 @@ from ..simulation import AXES, Scene, motion_sequence, parse_motion_code, points
 from ..simulation.protocols import MA_IMAGE_SIZE
 from ._runner import Options
 
-__all__ = ["Trial", "from_solver", "make_trial", "solver_transform", "to_solver_fundamental",
+__all__ = ["Trial", "from_solver", "make_trial", "solver_frame", "to_solver_fundamental",
            "to_solver_homography", "to_solver_points"]
 
 DEPTH_RANGE = (100.0, 400.0)
 
 
-def solver_transform(frame: str, image_size: tuple[int, int]) -> np.ndarray:
-    """``S`` such that a calibrator given ``x_in = S x`` and ``image_size`` solves its linear
-    system in ``frame``: the identity for "preconditioned", ``image_transform^-1`` for
-    "pixels"."""
+def solver_frame(frame: str, image_size: tuple[int, int]
+                 ) -> tuple[np.ndarray, tuple[int, int]]:
+    """``(S, size)`` such that a calibrator given ``x_in = S x`` and ``image_size=size``
+    solves its linear system in ``frame``.
+
+    "preconditioned": ``S = I`` and the true size (the calibrator's default). "pixels":
+    ``size = (1, 1)``, whose preconditioner is ``diag(2, 2, 1)`` (centre 0, half-side 1), and
+    ``S = diag(1/2, 1/2, 1)``: the preconditioner undoes ``S`` exactly, so the system is the
+    pixel one, while the inputs keep pixel-sized numbers (a huge ``S`` would make a noisy F
+    look rank-deficient to the calibrator's input check).
+    """
     if frame == "preconditioned":
-        return np.eye(3)
-    return np.linalg.inv(image_transform(image_size))
+        return np.eye(3), tuple(image_size)
+    return np.linalg.inv(image_transform((1, 1))), (1, 1)
 
 
 def to_solver_fundamental(F: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -161,6 +161,9 @@ def section(key: str, figdir: Path) -> str:
     figdir = Path(figdir)
     if key == "claims":
         return claims_table(figdir)
+    if key == "transition":
+        a, b, c = _load(figdir, "ma-fig10")["real_from_phi_deg"]
+        return f"phi = {a:.2f} degrees (pairs 2 and 3: {b:.2f} and {c:.2f} degrees),"
     kind, _, name = key.partition(":")
     if kind == "figure":
         extra = {"ma-fig10": {"complex_fraction_exact": "complex F^T e^, exact F",
