@@ -53,3 +53,24 @@ def test_no_stale_hand_written_counts():
     prose = re.sub(r"<!-- BEGIN generated:.*?<!-- END generated:[^>]*-->", "", text, flags=re.S)
     rows = json.loads((FIGURES / "newsam-mu-roots.json").read_text())["rows"][0]
     assert str(rows["quadratic"]) not in prose
+
+
+def _mean(sub: str, name: str, label: str, x: float) -> float:
+    d = json.loads((FIGURES / sub / f"{name}.json").read_text())
+    s = next(s for s in d["series"] if s["label"] == label)
+    return s["mean_error"][d["x"].index(x)]
+
+
+def test_kruppa_page_quotes_the_reproduction_numbers():
+    """docs/kruppa.md's Figure 7 and Figure 10 numbers are those of docs/figures."""
+    text = (DOCS / "kruppa.md").read_text()
+    real, mod = "perpendicular, real part of complex eigenvalues", "perpendicular algorithm"
+    for sub in ("preconditioned", ""):
+        quote = (f"{_mean(sub, 'ma-fig10', real, 0.0):.2f} % against "
+                 f"{_mean(sub, 'ma-fig10', mod, 0.0):.2f} %")
+        assert quote in text
+    d = json.loads((FIGURES / "preconditioned" / "ma-fig7.json").read_text())
+    lab = "perpendicular (selected without ground truth)"
+    lo, hi = d["mean_interval"][lab][d["x"].index(2.0)]
+    assert f"{_mean('preconditioned', 'ma-fig7', lab, 2.0):.2f} %" in text
+    assert f"{lo:.2f}-{hi:.2f} %" in text
