@@ -74,3 +74,10 @@ def test_kruppa_page_quotes_the_reproduction_numbers():
     lo, hi = d["mean_interval"][lab][d["x"].index(2.0)]
     assert f"{_mean('preconditioned', 'ma-fig7', lab, 2.0):.2f} %" in text
     assert f"{lo:.2f}-{hi:.2f} %" in text
+
+
+@pytest.mark.parametrize("name", ["ma-fig5", "ma-fig6"])
+def test_consecutive_pairing_json(name):
+    d = json.loads((FIGURES / "consecutive" / f"{name}.json").read_text())
+    assert d["pairing"] == "consecutive" and d["frame"] == "pixels"
+    assert d["trials"] == 100 and len(d["seeds"]) == 5

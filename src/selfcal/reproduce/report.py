@@ -101,32 +101,56 @@ class Claim:
 
 CLAIMS = [
     Claim("rotation: < 6 % at 5 px (Fig. 3)", "ma-fig3", "rotation (Hartley)", 5.0,
-          "holds in both frames"),
+          "pixels: **fails** (over twice the bound, some trials not positive definite); "
+          "preconditioned: holds"),
     Claim("rotation method not robust to translation (Fig. 4): at T/R 0.5", "ma-fig4",
-          "rotation (Hartley)", 0.5, "holds"),
+          "rotation (Hartley)", 0.5, "holds in both frames"),
     Claim("parallel: 5 % at 2 px (Fig. 5)", "ma-fig5", "parallel, non-isotropic F", 2.0,
-          "holds in pixels (the paper's number); preconditioning halves it"),
-    Claim("Fig. 5, isotropic normalization of F, 5 px", "ma-fig5", "parallel, isotropic F",
-          5.0, "non-isotropic helps a little at high noise, within the seed spread"),
+          "pixels: the paper's number; preconditioned: half of it (the frame, not a better "
+          "algorithm)"),
+    Claim("Fig. 5: isotropic normalization of F (the paper: non-isotropic helps a little), "
+          "5 px", "ma-fig5", "parallel, isotropic F", 5.0,
+          "within the seed spread of the non-isotropic curve: not resolved by 100 trials"),
     Claim("parallel needs a minimum rotation angle (Fig. 6): 5 deg", "ma-fig6", "parallel",
-          5.0, "holds"),
-    Claim("parallel, Fig. 6 at 40 deg", "ma-fig6", "parallel", 40.0, "holds"),
-    Claim("perpendicular: needs < 0.5 px for 5 % at 20 deg (Fig. 7): at 1 px", "ma-fig7",
-          "perpendicular (selected without ground truth)", 1.0, "see the Fig. 7 section"),
+          5.0, "holds (large errors and failures at 5 deg)"),
+    Claim("Fig. 6 at 40 deg", "ma-fig6", "parallel", 40.0, "holds"),
+    Claim("perpendicular: needs < 0.5 px for 5 % at 20 deg (Fig. 7): at 0.5 px", "ma-fig7",
+          "perpendicular (selected without ground truth)", 0.5,
+          "pixels: **worse than the paper** (over twice 5 % at 0.5 px); preconditioned: "
+          "better than the paper"),
+    Claim("Fig. 7 at 1 px", "ma-fig7", "perpendicular (selected without ground truth)", 1.0,
+          "preconditioned: 5 % is reached near 1 px"),
     Claim("Fig. 7 at 2 px", "ma-fig7", "perpendicular (selected without ground truth)", 2.0,
-          "see the Fig. 7 section"),
+          "heavy tail: the seed interval spans several points"),
     Claim("at 30 deg comparable to parallel at 20 deg (Fig. 8): at 2 px", "ma-fig8",
           "perpendicular (selected without ground truth)", 2.0,
-          "compare with Fig. 5 at 2 px above"),
-    Claim("Fig. 10: both close for phi <= 50 deg: parallel at 50", "ma-fig10",
-          "parallel algorithm", 50.0, "see the Fig. 10 section"),
-    Claim("Fig. 10: perpendicular algorithm at 50", "ma-fig10", "perpendicular algorithm",
-          50.0, "see the Fig. 10 section"),
+          "**not comparable**: about 3x the parallel error at 20 deg (Fig. 5, 2 px) in pixels, "
+          "2x preconditioned"),
+    Claim("Fig. 10: both close for phi <= 50 deg: parallel at 40", "ma-fig10",
+          "parallel algorithm", 40.0, "holds: next row"),
+    Claim("Fig. 10: perpendicular at 40", "ma-fig10", "perpendicular algorithm", 40.0,
+          "pixels: within a point of the parallel one; preconditioned: 1.2 points apart"),
+    Claim("Fig. 10: parallel at 60 (beyond 50 the two differ)", "ma-fig10",
+          "parallel algorithm", 60.0, "next row"),
+    Claim("Fig. 10: perpendicular at 60", "ma-fig10", "perpendicular algorithm", 60.0,
+          "holds: they differ (which is better depends on the frame)"),
     Claim("Fig. 10: perpendicular with the real part of complex eigenvalues, phi = 0",
           "ma-fig10", "perpendicular, real part of complex eigenvalues", 0.0,
-          "the modulus (row below) is better: the paper's reading"),
+          "worse than the modulus (next row): the modulus is the paper's reading"),
     Claim("Fig. 10: perpendicular (modulus), phi = 0", "ma-fig10", "perpendicular algorithm",
           0.0, "equals the parallel algorithm at phi = 0"),
+    Claim("Newsam: coplanar axes (class i) degenerate for two focal lengths: shared focal at "
+          "0 deg (focal error)", "newsam-degeneracy", "shared focal, eq. (39)", 0.0,
+          "holds: the two-focal system fails in every trial at 0 deg, the shared quadratic "
+          "does not", frames=False),
+    Claim("Newsam: class (ii) degenerate for two focal lengths: two focal lengths at 0 deg",
+          "newsam-class-ii", "two focal lengths, eq. (26)", 0.0,
+          "holds: most trials fail, the rest are far off", frames=False),
+    Claim("Newsam: (26) could be solved by total least squares: TLS at 1 px",
+          "newsam-lstsq", "total least squares, eq. (23), full-rank F", 1.0,
+          "no gain over (26) on the rank-2 F (next row)", frames=False),
+    Claim("Newsam: eq. (26) on the rank-2 F at 1 px", "newsam-lstsq",
+          "eq. (26), rank-2 8-point F (selfcal)", 1.0, "see the section", frames=False),
 ]
 
 
@@ -139,7 +163,7 @@ def claims_table(figdir: Path) -> str:
             d = _load(figdir / sub if sub else figdir, c.experiment)
             vals.append(cell(d, c.label, d["x"].index(c.x)))
         if not c.frames:
-            vals.append("(frame-free)")
+            vals.append("(no frame)")
         lines.append(f"| {c.claim} | {vals[0]} | {vals[1]} | {c.verdict} |")
     return "\n".join(lines)
 
@@ -180,6 +204,8 @@ def section(key: str, figdir: Path) -> str:
             return figure_table(flat, extra={f"spread:{s['label']}": f"interval, {s['label']}"
                                              for s in d["series"]})
         return _both(figdir, name, extra=extra)
+    if kind == "consecutive":
+        return figure_table(_load(figdir / "consecutive", name))
     if kind == "rows":
         return rows_table(_load(figdir, name))
     raise KeyError(f"unknown generated section {key!r}")
