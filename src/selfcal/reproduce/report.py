@@ -170,12 +170,12 @@ def claims_table(figdir: Path) -> str:
 
 def _both(figdir: Path, name: str, columns: dict[str, str] | None = None,
           extra: dict[str, str] | None = None) -> str:
+    if not (figdir / "preconditioned" / f"{name}.json").is_file():  # frame-free
+        return figure_table(_load(figdir, name), columns, extra)
     out = []
     for sub, title in (("", "pixels (the paper's frame)"), ("preconditioned",
                                                             "preconditioned")):
         path = figdir / sub if sub else figdir
-        if not (path / f"{name}.json").is_file():
-            continue
         out.append(f"*{title}:*\n\n" + figure_table(_load(path, name), columns, extra))
     return "\n\n".join(out)
 
