@@ -215,6 +215,11 @@ def test_cli_writes_nothing_without_out_and_is_silent_without_a_terminal(tmp_pat
     assert json.loads(r.stdout)["experiment"] == "ma-fig3" and r.stderr == ""
 
 
+def test_json_before_the_experiment_name_still_means_stdout(capsys):
+    assert main(["reproduce", "--json", "ma-table1", "--trials", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["experiment"] == "ma-table1"
+
+
 def test_cli_json_to_a_file_and_out_folder(tmp_path):
     r = _cli(["ma-fig3", "--trials", "1", "--no-refine", "--json", "r.json", "--out", "figs"],
              tmp_path)

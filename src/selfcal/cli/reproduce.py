@@ -51,6 +51,8 @@ def _natural(name: str) -> list:  # ma-fig3 before ma-fig10
 def run(args: argparse.Namespace) -> int:
     from ..reproduce import EXPERIMENTS, Progress, run_experiment, write_csv, write_plot
 
+    if not args.experiment and args.json in EXPERIMENTS:  # "--json ma-fig5": JSON to stdout
+        args.experiment, args.json = args.json, "-"
     if args.list or not args.experiment:
         for name in sorted(EXPERIMENTS, key=_natural):
             _, desc, trials = EXPERIMENTS[name]
