@@ -81,3 +81,12 @@ def test_consecutive_pairing_json(name):
     d = json.loads((FIGURES / "consecutive" / f"{name}.json").read_text())
     assert d["pairing"] == "consecutive" and d["frame"] == "pixels"
     assert d["trials"] == 100 and len(d["seeds"]) == 5
+
+
+@pytest.mark.parametrize("sub", ["offcentre", "offcentre/preconditioned"])
+@pytest.mark.parametrize("name", ["ma-fig5", "ma-fig7"])
+def test_offcentre_camera_json(sub, name):
+    d = json.loads((FIGURES / sub / f"{name}.json").read_text())
+    assert d["intrinsics"] == [600.0, 600.0, 150.0, 350.0]
+    assert d["frame"] == ("preconditioned" if "/" in sub else "pixels")
+    assert d["trials"] == 100 and len(d["seeds"]) == 5

@@ -204,6 +204,8 @@ def section(key: str, figdir: Path) -> str:
             return figure_table(flat, extra={f"spread:{s['label']}": f"interval, {s['label']}"
                                              for s in d["series"]})
         return _both(figdir, name, extra=extra)
+    if kind == "offcentre":
+        return _both(figdir / "offcentre", name)
     if kind == "consecutive":
         return figure_table(_load(figdir / "consecutive", name))
     if kind == "rows":
