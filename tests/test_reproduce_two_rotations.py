@@ -12,8 +12,8 @@ from selfcal.geometry import intrinsics_error
 from selfcal.kruppa import calibrate_two_rotations
 from selfcal.kruppa.chirality import chirality_counts
 from selfcal.reproduce import Options
-from selfcal.reproduce.ma import _lines_points
-from selfcal.reproduce.newsam import _intrinsics, _linear_8pt, focal_least_squares
+from selfcal.reproduce.ma import lines_points
+from selfcal.reproduce.newsam import focal_least_squares, linear_8pt_unprojected, simple_intrinsics
 from selfcal.reproduce.protocol import make_trial
 from selfcal.simulation import Scene, add_noise, general_motion, ma_protocol
 
@@ -26,7 +26,7 @@ EXACT_FOCAL = 1e-9  # relative
 def _rig(code: str, n: int, rng: np.random.Generator) -> tuple[Scene, list, list]:
     t = make_trial(code, 20.0, 1.0, 0.0, rng, Options(), n_points=3)
     s = t.scene
-    scene = Scene(points=_lines_points(n, rng, s), Ks=s.Ks, rotations=s.rotations,
+    scene = Scene(points=lines_points(n, rng, s), Ks=s.Ks, rotations=s.rotations,
                   translations=s.translations, image_size=SIZE)
     obs = [scene.project(i) for i in range(3)]
     return scene, [scene.fundamental(0, 1), scene.fundamental(0, 2)], [
@@ -100,7 +100,8 @@ def test_bad_input_raises():
 
 def _two_focal_scene(noise: float, rng: np.random.Generator):
     f1, f2, pp1, pp2 = 800.0, 1100.0, (330.0, 235.0), (310.0, 250.0)
-    s = general_motion(rng, n_points=50, K1=_intrinsics(f1, pp1), K2=_intrinsics(f2, pp2))
+    s = general_motion(rng, n_points=50, K1=simple_intrinsics(f1, pp1),
+                       K2=simple_intrinsics(f2, pp2))
     return (f1, f2, pp1, pp2, add_noise(s.project(0), noise, rng),
             add_noise(s.project(1), noise, rng))
 
@@ -108,7 +109,7 @@ def _two_focal_scene(noise: float, rng: np.random.Generator):
 @pytest.mark.parametrize("total", [False, True])
 def test_least_squares_forms_are_exact_on_noise_free_data(total, rng):
     f1, f2, pp1, pp2, x1, x2 = _two_focal_scene(0.0, rng)
-    est = focal_least_squares(_linear_8pt(x1, x2), pp1, pp2, 640.0, total)
+    est = focal_least_squares(linear_8pt_unprojected(x1, x2), pp1, pp2, 640.0, total)
     np.testing.assert_allclose(est, (f1, f2), rtol=EXACT_FOCAL)
 
 

@@ -309,7 +309,7 @@ def _transition_angles(seed: int, opts: Options) -> list[float]:
             lo, hi = (mid, hi) if is_complex(mid, k) else (lo, mid)
         out.append(round(hi, 2))
     return out
-def _lines_points(n: int, g: np.random.Generator, scene: Scene) -> np.ndarray:
+def lines_points(n: int, g: np.random.Generator, scene: Scene) -> np.ndarray:
     """Figure 2's rig: about ``n`` points (``n // 3 + 1`` per line) on three random lines
     through the cloud, spread log-uniformly out to 1e5 focal units on both sides, all in
     front of every camera (drawn until enough are)."""
@@ -357,7 +357,7 @@ def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
                 tr = make_trial(code, 20.0, 1.0, 0.0, g, opts, n_points=n)
                 scene = tr.scene
                 if lines:
-                    scene = Scene(points=_lines_points(n, g, scene), Ks=scene.Ks,
+                    scene = Scene(points=lines_points(n, g, scene), Ks=scene.Ks,
                                   rotations=scene.rotations, translations=scene.translations,
                                   image_size=scene.image_size, name="three lines")
                 obs = [scene.project(i) for i in range(scene.n_views)]

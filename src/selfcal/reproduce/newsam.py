@@ -96,7 +96,8 @@ def degeneracy(trials: int, seed: int, opts: Options) -> ExperimentResult:
         y_label="error of the focal length(s), %")
 
 
-def _intrinsics(f: float, pp: tuple[float, float]) -> np.ndarray:
+def simple_intrinsics(f: float, pp: tuple[float, float]) -> np.ndarray:
+    """K of a camera with focal length ``f`` px, square pixels, zero skew, principal ``pp``."""
     return np.array([[f, 0.0, pp[0]], [0.0, f, pp[1]], [0.0, 0.0, 1.0]])
 
 
@@ -114,7 +115,7 @@ def mu_roots_noisy(trials: int, seed: int, opts: Options) -> ExperimentResult:
         g = np.random.default_rng(np.random.SeedSequence([seed, 39, t]))
         f = float(g.uniform(300.0, 3000.0))
         pp = (float(g.uniform(220.0, 420.0)), float(g.uniform(140.0, 340.0)))
-        scene = general_motion(g, n_points=50, K1=_intrinsics(f, pp), image_size=size)
+        scene = general_motion(g, n_points=50, K1=simple_intrinsics(f, pp), image_size=size)
         x1 = add_noise(scene.project(0), noise, g)
         x2 = add_noise(scene.project(1), noise, g)
         Fs.append(fundamental_8pt(x1, x2))
@@ -157,7 +158,7 @@ def class_ii(trials: int, seed: int, opts: Options) -> ExperimentResult:
 
     angles = [-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0]
     noise, focal, pp, size = 0.5, 300.0, (320.0, 240.0), (640, 480)
-    K = _intrinsics(focal, pp)
+    K = simple_intrinsics(focal, pp)
     two_err, shared_err, ci, cii = [], [], [], []
     opts.progress.add(len(angles) * trials)
     for d in angles:
@@ -197,7 +198,7 @@ def class_ii(trials: int, seed: int, opts: Options) -> ExperimentResult:
         y_label="error of the focal length(s), %")
 
 
-def _linear_8pt(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+def linear_8pt_unprojected(x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """The normalized linear 8-point F *without* the rank-2 projection (so that the
     least-squares forms of eq. (23) differ from the 3-equation solve of (26))."""
     T1, T2 = normalization_transform(x1), normalization_transform(x2)
@@ -286,11 +287,11 @@ def lstsq(trials: int, seed: int, opts: Options) -> ExperimentResult:
         per: dict[str, list[float | None]] = {k: [] for k in labels}
         for t in range(trials):
             g = trial_rng(seed, t)
-            scene = general_motion(g, n_points=50, K1=_intrinsics(f1, pp1),
-                                   K2=_intrinsics(f2, pp2), image_size=size)
+            scene = general_motion(g, n_points=50, K1=simple_intrinsics(f1, pp1),
+                                   K2=simple_intrinsics(f2, pp2), image_size=size)
             x1 = add_noise(scene.project(0), s, g)
             x2 = add_noise(scene.project(1), s, g)
-            Ffull = _linear_8pt(x1, x2)
+            Ffull = linear_8pt_unprojected(x1, x2)
             F2 = fundamental_8pt(x1, x2)
             r = focal_lengths_from_fundamental(F2, pp1, pp2)
             b = focal_lengths_bougnoux(F2, pp1, pp2)
