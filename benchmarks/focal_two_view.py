@@ -153,7 +153,7 @@ def degeneracy_class_i(trials: int, rng: np.random.Generator) -> list[dict]:
             f1, f2 = rng.uniform(600, 1200, 2)
             v = rng.uniform(3.0, 12.0, 2)
             scene = verging_stereo_head(tuple(v), rng, K1=intrinsics(f1, PP),
-                                        K2=intrinsics(f2, PP), n_points=100,
+                                        K2=intrinsics(f2, PP), num_points=100,
                                         elevation_deg=elevation * rng.choice([-1.0, 1.0]))
             F = fundamental_8pt(add_noise(scene.project(0), 1.0, rng),
                                 add_noise(scene.project(1), 1.0, rng))
@@ -184,7 +184,7 @@ def degeneracy_shared(trials: int, rng: np.random.Generator) -> list[dict]:
         for _ in range(trials):
             f = rng.uniform(600, 1200)
             v0 = rng.uniform(2.0, 8.0)
-            scene = verging_stereo_head((v0, v0 + asym), rng, focal=f, n_points=100)
+            scene = verging_stereo_head((v0, v0 + asym), rng, focal=f, num_points=100)
             F = fundamental_8pt(add_noise(scene.project(0), 1.0, rng),
                                 add_noise(scene.project(1), 1.0, rng))
             r = selfcal.shared_focal_from_fundamental(F, PP)

@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(run_case(code, angle, motion, noise, normalization, args.trials,
                                      args.seed))
     params = {"trials": args.trials, "noise": args.noise, "seed": args.seed,
-              "image_size": IMAGE, "tr_ratio": 1.0, "n_points": 20,
+              "image_size": IMAGE, "tr_ratio": 1.0, "num_points": 20,
               "error": "||A - A_est||_F / ||A||_F * 100, A33 = 1, mean over OK trials",
               "oracle": "best candidate against ground truth (paper's Figs. 7-8); not a method"}
     report("kruppa_ma_protocol", {"ma_protocol": rows}, params, out=args.out,

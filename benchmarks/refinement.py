@@ -80,7 +80,7 @@ def z_band(n: int) -> tuple[float, float]:
 
 
 def two_view_trial(seed: int, family: str, poselib) -> dict:
-    scene = general_motion(seed, n_points=200, **SCENES[family])
+    scene = general_motion(seed, num_points=200, **SCENES[family])
     x1, x2 = scene.observations(1.0, seed + 1)
     x1, x2, _ = add_outliers(x1, x2, 0.2, scene.image_size, seed + 2)
     out: dict = {}
@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     params = {"trials": trials, "ma_trials": ma_trials, "f_true": F_TRUE,
               "success_error": SUCCESS_ERROR, "scenes": SCENES, "noise_px": 1.0,
-              "outliers": 0.2, "n_points": 200, "prior_initializations": raw,
+              "outliers": 0.2, "num_points": 200, "prior_initializations": raw,
               "seconds": round(time.perf_counter() - t0, 1),
               "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
     key_fields = {list(tables)[0]: ["scenes", "method"], list(tables)[1]: ["case"],

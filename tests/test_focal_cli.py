@@ -27,7 +27,7 @@ def write_matrix(path: Path, F: np.ndarray) -> str:
 def good_scene(rng: np.random.Generator):
     K1, K2 = intrinsics(700.0, PP), intrinsics(950.0, PP)
     while True:  # a configuration comfortably away from class (i)
-        scene = general_motion(rng, K1=K1, K2=K2, jitter_deg=25.0, n_points=200)
+        scene = general_motion(rng, K1=K1, K2=K2, jitter_deg=25.0, num_points=200)
         from selfcal.focal import focal_lengths_from_fundamental
 
         r = focal_lengths_from_fundamental(scene.fundamental(0, 1), PP, PP)
@@ -118,7 +118,7 @@ def test_matches_without_principal_points_use_a_documented_guess(tmp_path, capsy
 def test_pure_rotation_matches_are_reported_degenerate(tmp_path, capsys, rng):
     from selfcal.simulation import pure_rotation
 
-    scene = pure_rotation(("Y",), 15.0, rng, n_points=100)
+    scene = pure_rotation(("Y",), 15.0, rng, num_points=100)
     path = tmp_path / "m.txt"
     np.savetxt(path, np.c_[add_noise(scene.project(0), 0.5, rng),
                            add_noise(scene.project(1), 0.5, rng)])
@@ -154,7 +154,7 @@ def test_bad_input_exits_2(argv, tmp_path, monkeypatch, capsys):
 def test_shared_focal_with_two_principal_points(tmp_path, capsys, rng):
     pp1, pp2 = (300.0, 250.0), (340.0, 230.0)
     K1, K2 = intrinsics(800.0, pp1), intrinsics(800.0, pp2)
-    scene = general_motion(rng, K1=K1, K2=K2, jitter_deg=25.0, n_points=50)
+    scene = general_motion(rng, K1=K1, K2=K2, jitter_deg=25.0, num_points=50)
     path = write_matrix(tmp_path / "F.txt", scene.fundamental(0, 1))
     code, out = run_json(capsys, ["focal", "--fundamental", path, "--shared-focal",
                                   "--principal-point1", "300,250",

@@ -176,7 +176,7 @@ def test_essential_decomposition_picks_the_true_pose(rng):
         assert np.allclose(ts, t / np.linalg.norm(t), atol=TIGHT)
 
 
-def test_triangulation_is_exact_and_cheirality_is_right(rng):
+def test_triangulation_is_exact_and_chirality_is_right(rng):
     scene = general_motion(rng)
     P1, P2 = scene.camera(0), scene.camera(1)
     X = triangulate_points(P1, P2, scene.project(0), scene.project(1))

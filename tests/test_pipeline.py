@@ -316,7 +316,7 @@ def test_fusion_inflates_the_std_when_estimates_disagree():
 
 # ------------------------------------------------------------------------- pair-stage tests
 def test_analyze_pair_reports_pure_translation(rng):
-    scene = pure_translation("X", rng, n_points=200)
+    scene = pure_translation("X", rng, num_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
     pair = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
@@ -329,7 +329,7 @@ def test_analyze_pair_reports_pure_translation(rng):
 
 
 def test_analyze_pair_refuses_a_plane(rng):
-    scene = planar_scene(rng, n_points=200)
+    scene = planar_scene(rng, num_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
     rep = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),
@@ -339,7 +339,7 @@ def test_analyze_pair_refuses_a_plane(rng):
 
 
 def test_analyze_pair_sends_a_rotation_to_the_rotation_method(rng):
-    scene = pure_rotation(("Y",), 15.0, rng, n_points=200)
+    scene = pure_rotation(("Y",), 15.0, rng, num_points=200)
     x1 = add_noise(scene.project(0), NOISE_PX, rng)
     x2 = add_noise(scene.project(1), NOISE_PX, rng)
     pair = analyze_pair(0, 1, x1, x2, principal_point=(320.0, 240.0),

@@ -22,7 +22,15 @@ from selfcal.geometry import hat, intrinsics
 from selfcal.simulation import pure_translation
 from selfcal.tracks import Tracks, build_tracks
 from selfcal.twoview import Configuration, TwoViewOptions, estimate_two_view_geometry
-from test_properties import IMAGE, _finite_F, _garbage, _matrix_input, _points, _property
+from test_properties import (  # noqa: F401 (_fuzz_only: the fixture of the fuzz twins)
+    IMAGE,
+    _finite_F,
+    _fuzz_only,
+    _garbage,
+    _matrix_input,
+    _points,
+    _property,
+)
 
 _PP = (319.5, 239.5)
 _K = intrinsics(800.0, _PP)
@@ -168,7 +176,7 @@ test_refine_calibration, test_refine_calibration_fuzz = _refine_calibration
 def test_a_pure_translation_is_never_calibrated():
     """Provably degenerate: every focal length explains a pure translation."""
     for seed in range(5):
-        scene = pure_translation("X" if seed % 2 else (0.3, 0.2, 1.0), seed, n_points=80)
+        scene = pure_translation("X" if seed % 2 else (0.3, 0.2, 1.0), seed, num_points=80)
         x1, x2 = scene.project(0), scene.project(1)
         assert not selfcal.estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=0)
         g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=0)

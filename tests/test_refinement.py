@@ -55,9 +55,9 @@ F_TRUE = 800.0
 PP = (320.0, 240.0)
 
 
-def wide_scene(rng, n_points=100, **kw):
+def wide_scene(rng, num_points=100, **kw):
     """General two-view motion well away from the shared-focal degeneracy."""
-    return general_motion(rng, n_points=n_points, depth_range=(2.0, 6.0), baseline=(2.0, 3.0),
+    return general_motion(rng, num_points=num_points, depth_range=(2.0, 6.0), baseline=(2.0, 3.0),
                           jitter_deg=25.0, **kw)
 
 
@@ -113,7 +113,7 @@ def test_exact_multiview_intrinsics(rng, model):
     assert cal.rms_error < EXACT_RMS
     assert cal.diagnostics.scores["motion"] == "general"
     assert cal.diagnostics.scores["solver"] == "sparse"
-    for v in range(1, trial.scene.n_views):
+    for v in range(1, trial.scene.num_views):
         R_true, _ = trial.scene.relative_pose(0, v)
         assert rotation_angle(cal.poses[v][0] @ R_true.T) < 1e-7
 
@@ -139,7 +139,7 @@ CENTRE = image_center((640, 480))
 
 
 def test_exact_estimate_focal_lengths(rng):
-    scene = wide_scene(rng, n_points=60, K1=intrinsics(F_TRUE, CENTRE))
+    scene = wide_scene(rng, num_points=60, K1=intrinsics(F_TRUE, CENTRE))
     x1, x2 = scene.observations(0.0)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message
@@ -154,7 +154,7 @@ def test_exact_estimate_focal_lengths(rng):
 
 def test_exact_two_focal_estimate(rng):
     K2 = intrinsics(1.25 * F_TRUE, CENTRE)
-    scene = wide_scene(rng, n_points=60, K1=intrinsics(F_TRUE, CENTRE), K2=K2)
+    scene = wide_scene(rng, num_points=60, K1=intrinsics(F_TRUE, CENTRE), K2=K2)
     x1, x2 = scene.observations(0.0)
     res = estimate_focal_lengths(x1, x2, shared_focal=False, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message
@@ -166,7 +166,7 @@ def test_exact_two_focal_estimate(rng):
 
 # ---- the two solvers and the Jacobians ----------------------------------------------------
 def test_reduced_and_sparse_solvers_agree(rng):
-    scene = wide_scene(rng, n_points=80)
+    scene = wide_scene(rng, num_points=80)
     obs = scene.observations(1.0, rng)
     kw = {"model": "f", "loss": "linear"}
     a = refine_calibration(obs, intrinsics(1.05 * F_TRUE, PP), solver="reduced", **kw)
@@ -180,7 +180,7 @@ def test_reduced_and_sparse_solvers_agree(rng):
 
 def test_multiview_reduced_and_sparse_solvers_agree(rng):
     """Variable projection (points re-estimated per camera update) = the full problem."""
-    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, n_points=30)
+    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, num_points=30)
     K0 = intrinsics(260.0, (245.0, 255.0))
     a = refine_calibration(trial.observations, K0, model="full", solver="sparse")
     b = refine_calibration(trial.observations, K0, model="full", solver="reduced")
@@ -193,7 +193,7 @@ def test_multiview_reduced_and_sparse_solvers_agree(rng):
 
 
 def test_large_problems_use_the_reduced_solver(rng):
-    scene = orbital_motion(5, 20.0, rng, n_points=120, elevation_deg=10.0)
+    scene = orbital_motion(5, 20.0, rng, num_points=120, elevation_deg=10.0)
     obs = scene.observations(0.0)
     # orbital motion rotates about one axis: the principal point is not determined, f is
     cal = refine_calibration(obs, intrinsics(840.0, PP), model="f")
@@ -203,7 +203,7 @@ def test_large_problems_use_the_reduced_solver(rng):
 
 
 def _problem(scene, obs, model, rotation_only=False):
-    V, N = scene.n_views, scene.n_points
+    V, N = scene.num_views, scene.num_points
     view = np.repeat(np.arange(V), N)
     point = np.tile(np.arange(N), V)
     R = np.stack(scene.rotations)
@@ -217,9 +217,9 @@ def _problem(scene, obs, model, rotation_only=False):
 @pytest.mark.parametrize("rotation_only", [False, True])
 def test_sparse_jacobian_matches_finite_differences(rng, model, rotation_only):
     if rotation_only:
-        scene = pure_rotation(("X", "Y"), 20.0, rng, n_points=20)
+        scene = pure_rotation(("X", "Y"), 20.0, rng, num_points=20)
     else:
-        scene = orbital_motion(3, 20.0, rng, n_points=20, elevation_deg=10.0)
+        scene = orbital_motion(3, 20.0, rng, num_points=20, elevation_deg=10.0)
     p = _problem(scene, scene.observations(1.0, rng), model, rotation_only)
     x = p.x0() + 1e-3 * rng.normal(size=p.n_params)
     J = p.jacobian(x).toarray()
@@ -232,7 +232,7 @@ def test_sparse_jacobian_matches_finite_differences(rng, model, rotation_only):
 
 @pytest.mark.parametrize("model", ["f", "f1f2", "f+pp", "full"])
 def test_two_view_jacobian_matches_finite_differences(rng, model):
-    scene = wide_scene(rng, n_points=40)
+    scene = wide_scene(rng, num_points=40)
     x1, x2 = scene.observations(1.0, rng)
     R, t = scene.relative_pose(0, 1)
     p = TwoViewProblem(x1, x2, intrinsics_model(model, list(scene.Ks)), R, t)
@@ -247,14 +247,14 @@ def test_triangulation_of_tracks_is_exact(rng):
     sc = trial.scene
     tracks = parse_observations(list(trial.observations))
     X, ok = triangulate_tracks(tracks, list(sc.Ks), np.stack(sc.rotations),
-                               np.stack(sc.translations), np.ones(sc.n_views, bool))
+                               np.stack(sc.translations), np.ones(sc.num_views, bool))
     assert ok.all()
     assert np.allclose(X[:, :3] / X[:, 3:], sc.points, rtol=1e-8)
 
 
 # ---- observation formats ------------------------------------------------------------------
 def test_tracks_table_and_visibility_give_the_same_result(rng):
-    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, n_points=30)
+    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, num_points=30)
     views = list(trial.observations)
     V, N = len(views), len(views[0])
     vis = rng.uniform(size=(V, N)) > 0.2
@@ -305,7 +305,7 @@ def test_refine_from_a_calibration(rng):
 
 # ---- outliers -----------------------------------------------------------------------------
 def test_estimate_focal_lengths_with_30_percent_outliers(rng):
-    scene = wide_scene(rng, n_points=200)
+    scene = wide_scene(rng, num_points=200)
     x1, x2 = scene.observations(1.0, rng)
     x1, x2, truth = add_outliers(x1, x2, 0.3, scene.image_size, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
@@ -322,7 +322,7 @@ def test_estimate_focal_lengths_with_30_percent_outliers(rng):
 
 
 def test_refine_calibration_rejects_bad_observations(rng):
-    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, n_points=40)
+    trial = ma_protocol("XY-YZ-ZX", 30.0, noise=1.0, rng=rng, num_points=40)
     table = tracks_from_views(list(trial.observations))
     bad = rng.choice(len(table), size=len(table) // 10, replace=False)
     table[bad, 2:] += rng.choice([-1.0, 1.0], size=(len(bad), 2)) * rng.uniform(
@@ -348,7 +348,7 @@ def test_prior_initialization_when_the_closed_form_fails(rng, monkeypatch):
                            Diagnostics(message="f^2 < 0 (test)"))
 
     monkeypatch.setattr(fl, "_closed_form", failing)
-    scene = wide_scene(rng, n_points=150)
+    scene = wide_scene(rng, num_points=150)
     x1, x2 = scene.observations(0.5, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
     assert res, res.diagnostics.message
@@ -369,7 +369,7 @@ def test_prior_initialization_when_the_closed_form_fails(rng, monkeypatch):
 
 
 def test_pure_translation_is_degenerate(rng):
-    scene = pure_translation("X", rng, n_points=100)
+    scene = pure_translation("X", rng, num_points=100)
     x1, x2 = scene.observations(0.5, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
     assert res.status == Status.DEGENERATE, res.diagnostics.message
@@ -382,7 +382,7 @@ def test_pure_translation_is_degenerate(rng):
 
 
 def test_refine_false_returns_the_closed_form(rng):
-    scene = wide_scene(rng, n_points=100)
+    scene = wide_scene(rng, num_points=100)
     x1, x2 = scene.observations(0.5, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, refine=False, rng=rng)
     assert res and res.f_std is None
@@ -405,7 +405,7 @@ def _std_sweep(make_scene, model, init):
 def test_std_grows_towards_coplanar_optical_axes():
     def make(el):
         return verging_stereo_head((5.0, 12.0), 0, K1=intrinsics(F_TRUE, PP),
-                                   K2=intrinsics(900.0, PP), elevation_deg=el, n_points=100)
+                                   K2=intrinsics(900.0, PP), elevation_deg=el, num_points=100)
 
     make.values = [10.0, 3.0, 1.0, 0.3]
     stds = _std_sweep(make, "f1f2", {"Ks": [intrinsics(820.0, PP), intrinsics(880.0, PP)]})
@@ -416,7 +416,7 @@ def test_std_grows_towards_coplanar_optical_axes():
 def test_std_grows_towards_symmetric_vergence_for_a_shared_focal():
     def make(el):
         return verging_stereo_head((8.0, 8.0), 0, K1=intrinsics(F_TRUE, PP),
-                                   elevation_deg=el, n_points=100)
+                                   elevation_deg=el, num_points=100)
 
     make.values = [10.0, 3.0, 1.0, 0.3]
     stds = _std_sweep(make, "f", {"K": intrinsics(820.0, PP)})
@@ -444,7 +444,7 @@ def test_planar_scene_is_not_taken_for_a_rotation(rng):
     """A plane seen from two centres is homography-like, but the rotation-only model does
     not fit it; one homography does not determine f, so two views of it are PLANAR_SCENE
     (this seed was DEGENERATE after a general fit, others came back OK)."""
-    scene = planar_scene(rng, n_points=100)
+    scene = planar_scene(rng, num_points=100)
     cal = refine_calibration(scene.observations(0.5, rng), intrinsics(850.0, PP))
     scores = cal.diagnostics.scores
     assert scores["pair_motion"][0]["homography_like"]
@@ -464,7 +464,7 @@ def test_two_views_do_not_determine_the_principal_point(rng):
 # ---- input validation ---------------------------------------------------------------------
 @pytest.fixture
 def views(rng):
-    return list(wide_scene(rng, n_points=20).observations(0.5, rng))
+    return list(wide_scene(rng, num_points=20).observations(0.5, rng))
 
 
 @pytest.mark.parametrize("kwargs", [
@@ -582,7 +582,7 @@ def test_two_views_of_a_plane_are_refused(rng):
     f = 335 +- 18 (truth 800), and refine_calibration answered OK."""
     from selfcal.simulation import planar_scene
 
-    scene = planar_scene(rng, n_points=200)
+    scene = planar_scene(rng, num_points=200)
     x1, x2 = scene.observations(0.5, rng)
     res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=rng)
     assert not res and res.status == Status.PLANAR_SCENE
@@ -592,7 +592,7 @@ def test_two_views_of_a_plane_are_refused(rng):
 
 def test_identical_views_do_not_determine_f(rng):
     """Regression: identical views came back OK with f = the initial value +- 3e-6."""
-    x = general_motion(rng, n_points=100).project(0)
+    x = general_motion(rng, num_points=100).project(0)
     cal = refine_calibration([x, x.copy()], intrinsics(700.0, PP))
     assert not cal and cal.status == Status.DEGENERATE
 
@@ -603,7 +603,7 @@ def test_two_focal_lengths_of_an_exact_verging_head_are_not_determined():
     f1 = 1513.7 +- 3e-9 (truth 2142.6): noise-free data made the covariance vanish."""
     from selfcal.simulation import verging_stereo_head
 
-    scene = verging_stereo_head((5.0, 12.0), 0, focal=2142.6, n_points=100)
+    scene = verging_stereo_head((5.0, 12.0), 0, focal=2142.6, num_points=100)
     res = estimate_focal_lengths(scene.project(0), scene.project(1),
                                  image_size=scene.image_size, shared_focal=False, rng=0)
     assert not res and res.status == Status.DEGENERATE

@@ -37,8 +37,8 @@ def band(n: int) -> tuple[float, float]:
     return Z_STD_BAND[0] * lo, Z_STD_BAND[1] * hi
 
 
-def wide_scene(seed: int, n_points: int):
-    return general_motion(seed, n_points=n_points, depth_range=(2.0, 6.0),
+def wide_scene(seed: int, num_points: int):
+    return general_motion(seed, num_points=num_points, depth_range=(2.0, 6.0),
                           baseline=(2.0, 3.0), jitter_deg=25.0)
 
 

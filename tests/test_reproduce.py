@@ -107,8 +107,8 @@ def test_consecutive_pairs_carry_the_coded_motion():
 
 
 def test_pixel_frame_solves_the_pixel_system():
-    """Preconditioned = the calibrator's own call; pixels = the same call on inputs whose
-    preconditioning lands in pixels (the two differ under noise)."""
+    """Preconditioned = the calibrator's own call; pixels = the same call solved in pixels
+    (precondition=False; the two differ under noise)."""
     trial = make_trial("XX-YY-ZZ", 20.0, 1.0, 2.0, trial_rng(0, 3), Options())
     size = trial.scene.image_size
     direct = calibrate_kruppa(trial.fundamentals(), motion="parallel", image_size=size)
@@ -116,8 +116,11 @@ def test_pixel_frame_solves_the_pixel_system():
     pix = kruppa_cal("parallel")(trial, Options(frame="pixels"))[0]
     np.testing.assert_allclose(pre, direct.K, rtol=1e-12)
     assert intrinsics_error(pre, pix) > 1e-3
+    plain = calibrate_kruppa(trial.fundamentals(), motion="parallel", image_size=size,
+                             precondition=False)
+    np.testing.assert_allclose(pix, plain.K, rtol=1e-12)
     S, solver_size = solver_frame("pixels", size)
-    np.testing.assert_allclose(image_transform(solver_size) @ S, np.eye(3), atol=1e-15)
+    assert solver_size == size and np.array_equal(S, np.eye(3))
 
 
 def test_preconditioning_maps_the_papers_camera_to_almost_the_identity():

@@ -48,7 +48,7 @@ def _matches(scene, rng, noise=NOISE_PX):
 
 
 def test_general_motion_and_its_exact_pose(rng):
-    scene = general_motion(rng, n_points=120)
+    scene = general_motion(rng, num_points=120)
     x1, x2 = _matches(scene, rng, noise=0.0)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert g and g.configuration == Configuration.GENERAL and g.has_parallax
@@ -63,7 +63,7 @@ def test_general_motion_and_its_exact_pose(rng):
 
 
 def test_pure_rotation_gives_the_rotation_and_its_focal(rng):
-    scene = pure_rotation(("X", "Y"), 15.0, rng, n_points=150)
+    scene = pure_rotation(("X", "Y"), 15.0, rng, num_points=150)
     x1, x2 = _matches(scene, rng, noise=0.0)
     pp = tuple(scene.Ks[0][:2, 2])
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, principal_point=pp,
@@ -81,7 +81,7 @@ def test_pure_rotation_gives_the_rotation_and_its_focal(rng):
 
 @pytest.mark.parametrize("angle", [5.0, 20.0])
 def test_rotation_consistency_recovers_the_focal_of_a_noisy_rotation(angle, rng):
-    scene = pure_rotation(("X", "Y"), angle, rng, n_points=150)
+    scene = pure_rotation(("X", "Y"), angle, rng, num_points=150)
     x1, x2 = _matches(scene, rng)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     residual, focal, rot, _ = rotation_consistency(g.H, tuple(scene.Ks[0][:2, 2]),
@@ -93,7 +93,7 @@ def test_rotation_consistency_recovers_the_focal_of_a_noisy_rotation(angle, rng)
 
 
 def test_a_plane_seen_from_two_centres_is_planar(rng):
-    scene = planar_scene(rng, n_points=200)
+    scene = planar_scene(rng, num_points=200)
     x1, x2 = _matches(scene, rng)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert g.configuration == Configuration.PLANAR
@@ -107,7 +107,7 @@ def test_pure_translation_is_skew_symmetric(rng):
         scene = pure_translation(direction, rng)
         assert skew_fraction(scene.fundamental(0, 1), scene.image_size) < 1e-9
     assert skew_fraction(general_motion(rng).fundamental(0, 1), (640, 480)) > 0.05
-    scene = pure_translation("X", rng, n_points=200)
+    scene = pure_translation("X", rng, num_points=200)
     x1, x2 = _matches(scene, rng)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert g.configuration == Configuration.PURE_TRANSLATION
@@ -151,7 +151,7 @@ def test_forward_motion_without_rotation_is_pure_translation(rng):
 def test_a_rotation_about_the_optical_axis_does_not_determine_f(rng):
     """Regression: a photo and the same photo rotated about the image centre gave 'pure
     rotation: f = 310.7 +- 31.1' (truth ~554). Every f makes such an H a rotation."""
-    scene = pure_rotation(("Z",), 10.0, rng, n_points=150)
+    scene = pure_rotation(("Z",), 10.0, rng, num_points=150)
     x1, x2 = _matches(scene, rng, noise=0.0)
     pp = tuple(scene.Ks[0][:2, 2])
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, principal_point=pp,
@@ -159,7 +159,7 @@ def test_a_rotation_about_the_optical_axis_does_not_determine_f(rng):
     assert g.configuration == Configuration.PURE_ROTATION
     assert not g.scores.rotation_determines_focal
     assert "does not determine f" in g.message
-    tilted = pure_rotation(("X", "Y"), 10.0, rng, n_points=150)
+    tilted = pure_rotation(("X", "Y"), 10.0, rng, num_points=150)
     g = estimate_two_view_geometry(*_matches(tilted, rng, noise=0.0),
                                    image_size=tilted.image_size,
                                    principal_point=tuple(tilted.Ks[0][:2, 2]), rng=rng)
@@ -167,7 +167,7 @@ def test_a_rotation_about_the_optical_axis_does_not_determine_f(rng):
 
 
 def test_a_tiny_rotation_is_too_little_motion(rng):
-    scene = pure_rotation(("Y",), 0.4, rng, n_points=150)
+    scene = pure_rotation(("Y",), 0.4, rng, num_points=150)
     x1, x2 = _matches(scene, rng, noise=0.0)
     g = estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert g.configuration == Configuration.TOO_LITTLE_MOTION
@@ -188,7 +188,7 @@ def test_options_are_checked_and_change_the_decision(rng):
                 dict(translation_noise_ratio=-1), dict(rotation_tolerance=np.inf)):
         with pytest.raises(InputError, match="TwoViewOptions"):
             TwoViewOptions(**bad)
-    scene = pure_translation("X", rng, n_points=200)
+    scene = pure_translation("X", rng, num_points=200)
     x1, x2 = _matches(scene, rng)
     with pytest.raises(InputError, match="options"):
         estimate_two_view_geometry(x1, x2, image_size=scene.image_size, options={"a": 1})
@@ -245,7 +245,7 @@ def _count_calls(monkeypatch) -> dict[str, int]:
 
 def test_one_robust_f_and_one_robust_h_per_pair(monkeypatch, rng):
     counts = _count_calls(monkeypatch)
-    scene = general_motion(rng, n_points=100)
+    scene = general_motion(rng, num_points=100)
     x1, x2 = _matches(scene, rng)
     estimate_two_view_geometry(x1, x2, image_size=scene.image_size, rng=rng)
     assert counts == {"F": 1, "H": 1}
@@ -265,7 +265,7 @@ def test_the_pipeline_rejects_by_value_not_by_message(rng):
     """Each configuration without parallax maps to its rejection (no message parsing)."""
     from selfcal.pipeline import PairRejection, analyze_pair
 
-    scene = planar_scene(rng, n_points=200)
+    scene = planar_scene(rng, num_points=200)
     x1, x2 = _matches(scene, rng)
     pair = analyze_pair(0, 1, x1, x2, image_size=scene.image_size, rng=rng)
     assert pair.report.rejection == PairRejection.PLANAR_SCENE

@@ -268,10 +268,18 @@ def build_tracks(feature_points: Sequence[np.ndarray],
     for i, j, ii, jj in pair_matches:
         if not (0 <= i < V and 0 <= j < V) or i == j:
             raise InputError(f"pair_matches: bad view pair ({i}, {j}) for {V} views")
-        ii = np.asarray(ii, dtype=np.int64)
-        jj = np.asarray(jj, dtype=np.int64)
-        if ii.shape != jj.shape:
-            raise InputError("pair_matches: index arrays of one pair differ in length")
+        try:
+            ii = np.asarray(ii, dtype=np.int64)
+            jj = np.asarray(jj, dtype=np.int64)
+        except (TypeError, ValueError):
+            raise InputError("pair_matches: expected integer feature indices") from None
+        if ii.shape != jj.shape or ii.ndim != 1:
+            raise InputError("pair_matches: expected two 1-D index arrays of one length per "
+                             f"pair, got shapes {ii.shape} and {jj.shape}")
+        for idx, v in ((ii, i), (jj, j)):
+            if idx.size and (idx.min() < 0 or idx.max() >= len(feature_points[v])):
+                raise InputError(f"pair_matches: feature index out of range for view {v} "
+                                 f"({len(feature_points[v])} features)")
         a = offsets[i] + ii
         b = offsets[j] + jj
         touched[a] = True

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     size = (1024, 768)
     pp = image_center(size)
     K = intrinsics(args.focal, pp)
-    scene = general_motion(rng, n_points=args.points, K1=K, image_size=size)
+    scene = general_motion(rng, num_points=args.points, K1=K, image_size=size)
     x1 = add_noise(scene.project(0), args.noise, rng)
     x2 = add_noise(scene.project(1), args.noise, rng)
     x1, x2, truth = add_outliers(x1, x2, args.outliers, size, rng)

@@ -24,6 +24,7 @@ from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
 from ..validation import (
     RANK_TOL,
     as_count,
+    as_flag,
     as_fundamentals,
     as_intrinsics,
     as_point_pair,
@@ -127,7 +128,7 @@ def _check_matches(matches: object, n: int) -> list[tuple[np.ndarray, np.ndarray
 
 
 def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto", *,
-                     image_size: Sequence[float] | None = None,
+                     image_size: Sequence[float] | None = None, precondition: bool = True,
                      matches: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
                      K0: np.ndarray | None = None, num_starts: int = 6, max_nfev: int = 2000,
                      rng: np.random.Generator | int | None = 0,
@@ -157,6 +158,11 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
         Preconditions F (centre to 0, longer side to [-1, 1]) and gives the nonlinear prior
         ``f = 1.2 max(w, h)`` with the principal point at the centre. Without it a scale-only
         normalization is estimated from the Fs (recommended: pass it).
+    precondition : bool
+        Solve the linear system in the preconditioned frame (default: the image centre at
+        the origin, the longer side on [-1, 1] with ``image_size``, else a scale from the
+        data). False solves it in the coordinates as given (the papers' pixel frame, for
+        reproducing their numbers); ``image_size`` then still bounds a plausible K.
     matches : sequence of (x1, x2), optional
         The matches behind each F; candidates are then ranked by chirality first
         (:func:`select_by_chirality`: those that pass come first), residual second.
@@ -275,10 +281,12 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
     g = as_rng(rng)
     n = len(Fs_arr)
 
+    # P: the preconditioning frame (scale-free tests run there); T: the frame of the solve
     if image_size is not None:
-        T = image_transform(image_size)
+        P = image_transform(image_size)
     else:
-        T = scale_transform(pixel_scale_from_fundamentals(Fs_arr))
+        P = scale_transform(pixel_scale_from_fundamentals(Fs_arr))
+    T = P if as_flag(precondition, "precondition") else np.eye(3)
     Fps = [transform_fundamental(F, T) for F in Fs_arr]
 
     cls_scores = [motion_scores(F) for F in Fps]
@@ -346,7 +354,7 @@ def calibrate_kruppa(Fs: Sequence[np.ndarray] | np.ndarray, motion: str = "auto"
 
     Fu = [Fps[i] for i in usable]
     if linear:
-        return _linear(Fu, usable, assumed, T, scores, name, pairs, Fs_arr,
+        return _linear(Fu, usable, assumed, T, P, scores, name, pairs, Fs_arr,
                        eigenvalue_selection, max_combinations, rank_tol,
                        chirality_min_fraction, excl_note, image_size)
     return _nonlinear(Fu, usable, T, scores, name, pairs, Fs_arr, image_size, K0, num_starts,
@@ -372,11 +380,12 @@ def _rank_with_chirality(cands: list[Candidate], pairs: _Pairs, Fs_arr: np.ndarr
 
 
 def _linear(Fu: list[np.ndarray], usable: list[int], assumed: list[MotionClass],
-            T: np.ndarray, scores: dict[str, Any], name: str, pairs: _Pairs,
+            T: np.ndarray, P: np.ndarray, scores: dict[str, Any], name: str, pairs: _Pairs,
             Fs_arr: np.ndarray, selection: str, max_combinations: int, rank_tol: float,
             min_fraction: float, excl_note: str, image_size: Sequence[float] | None
             ) -> Calibration:
-    spread = _common_axis(Fu, assumed)
+    # the axis images are compared in the preconditioned frame, whatever frame solves
+    spread = _common_axis([transform_fundamental(Fs_arr[i], P) for i in usable], assumed)
     scores["axis_spread"] = spread
     if spread is not None and spread < COMMON_AXIS_TOL:
         return _fail(Status.DEGENERATE,

@@ -9,20 +9,19 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
-from ..validation import as_count, as_point_pair, choice
-from ._linalg import (
+from ..geometry.conics import positive_trace, sym_from_vec
+from ..geometry.intrinsics import intrinsics_from_preconditioned
+from ..geometry.normalization import (
     image_transform,
-    intrinsics_from_preconditioned,
     pixel_scale_from_fundamentals,
-    positive_trace,
     scale_transform,
-    sym_from_vec,
     transform_fundamental,
 )
+from ..results import Calibration, Candidate, Diagnostics, MotionClass, Status
+from ..validation import as_count, as_flag, as_fundamentals, as_point_pair, choice
 from .chirality import chirality_counts
 from .classify import classify_motion
-from .equations import _check_fundamentals, kruppa_equations, renormalize_fundamental
+from .equations import kruppa_equations, renormalize_fundamental
 
 __all__ = ["calibrate_two_rotations"]
 
@@ -60,7 +59,7 @@ def _family_member(t: float, basis: np.ndarray, T: np.ndarray) -> np.ndarray | N
 def calibrate_two_rotations(Fs: Sequence[np.ndarray] | np.ndarray, x1: Sequence[np.ndarray],
                             x2: Sequence[np.ndarray], motion: str = "auto", *,
                             image_size: Sequence[float] | None = None,
-                            num_samples: int = 720) -> Calibration:
+                            precondition: bool = True, num_samples: int = 720) -> Calibration:
     """Intrinsics ``K`` from the fundamental matrices of two motions with independent
     rotation axes, the missing fifth constraint coming from chirality (Theorem 4).
 
@@ -87,6 +86,11 @@ def calibrate_two_rotations(Fs: Sequence[np.ndarray] | np.ndarray, x1: Sequence[
         The class of both motions; ``"auto"`` classifies each F (:func:`classify_motion`).
     image_size : (width, height), optional
         Preconditions as :func:`calibrate_kruppa` (recommended).
+    precondition : bool
+        Solve the linear system in the preconditioned frame (default: the image centre at
+        the origin, the longer side on [-1, 1] with ``image_size``, else a scale from the
+        data). False solves it in the coordinates as given (the papers' pixel frame, for
+        reproducing their numbers); ``image_size`` then still bounds a plausible K.
     num_samples : int
         Members of the family scanned over ``t`` in [0, pi) before the interval ends are
         located by bisection.
@@ -123,7 +127,7 @@ def calibrate_two_rotations(Fs: Sequence[np.ndarray] | np.ndarray, x1: Sequence[
     Ma, Vidal, Kosecka, Sastry 2001: Theorems 3 and 4, Comment 4, Figure 2. R. Hartley,
     "Chirality", IJCV 26(1), 1998.
     """
-    Fs_arr = _check_fundamentals(Fs, min_count=2)
+    Fs_arr = as_fundamentals(Fs, min_count=2)
     if len(Fs_arr) != 2:
         raise InputError(f"Fs: expected exactly two fundamental matrices, got {len(Fs_arr)}")
     motion = choice(motion, "motion", _MOTIONS)
@@ -134,8 +138,12 @@ def calibrate_two_rotations(Fs: Sequence[np.ndarray] | np.ndarray, x1: Sequence[
             x1) != 2 or len(x2) != 2:
         raise InputError("x1, x2: expected two (N, 2) arrays each, one per F")
     pairs = [as_point_pair(a, b, 8) for a, b in zip(x1, x2)]
-    T = (image_transform(image_size) if image_size is not None
-         else scale_transform(pixel_scale_from_fundamentals(Fs_arr)))
+    if not as_flag(precondition, "precondition"):
+        T = np.eye(3)
+    elif image_size is not None:
+        T = image_transform(image_size)
+    else:
+        T = scale_transform(pixel_scale_from_fundamentals(Fs_arr))
     Fps = [transform_fundamental(F, T) for F in Fs_arr]
     if motion == "auto":
         classes = [classify_motion(F, image_size=image_size).motion for F in Fs_arr]

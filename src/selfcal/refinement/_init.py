@@ -2,7 +2,7 @@
 
 * Two views in general position: the essential matrix of the calibrated rays ``K^-1 x``
   (linear 8-point on normalized coordinates, projected to the essential manifold), the pose
-  of :func:`selfcal.geometry.relative_pose_from_essential` (cheirality), then triangulation.
+  of :func:`selfcal.geometry.relative_pose_from_essential` (chirality), then triangulation.
 * More views: views are added one at a time, each to the already-posed view it shares most
   points with; its pose relative to that view comes from their essential matrix, and the
   length of the new baseline from the depths of the points already triangulated (median
@@ -96,7 +96,7 @@ def pose_from_essential(E: np.ndarray, m1: np.ndarray, m2: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pose of the four of ``E`` that puts most rays in front of both cameras.
 
-    Same choice as :func:`selfcal.geometry.relative_pose_from_essential` (cheirality), by
+    Same choice as :func:`selfcal.geometry.relative_pose_from_essential` (chirality), by
     the closed-form two-ray depths instead of a DLT per point and pose.
     """
     best = None

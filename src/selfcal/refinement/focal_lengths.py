@@ -248,7 +248,7 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
     --------
     >>> from selfcal.refinement import estimate_focal_lengths
     >>> from selfcal.simulation import general_motion, add_outliers
-    >>> scene = general_motion(0, n_points=200)                    # f = 800 px, 640 x 480
+    >>> scene = general_motion(0, num_points=200)                    # f = 800 px, 640 x 480
     >>> x1, x2 = scene.observations(noise=1.0, rng=1)
     >>> x1, x2, _ = add_outliers(x1, x2, 0.2, scene.image_size, rng=2)
     >>> res = estimate_focal_lengths(x1, x2, image_size=scene.image_size, rng=0)

@@ -41,6 +41,7 @@ from .protocol import (
     Trial,
     from_solver,
     make_trial,
+    preconditions,
     solver_frame,
     to_solver_fundamental,
     to_solver_homography,
@@ -64,7 +65,7 @@ def rotating_cal(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[n
     size = trial.scene.image_size
     S, solver_size = solver_frame(opts.frame, size)
     cal = calibrate_rotating([to_solver_homography(H, S) for H in trial.homographies()],
-                             image_size=solver_size)
+                             image_size=solver_size, precondition=preconditions(opts.frame))
     return _in_pixels(cal, S)
 
 
@@ -76,7 +77,8 @@ def kruppa_cal(motion: str, normalization: str = "isotropic"
         size = trial.scene.image_size
         S, solver_size = solver_frame(opts.frame, size)
         Fs = [to_solver_fundamental(F, S) for F in trial.fundamentals(normalization)]
-        return _in_pixels(calibrate_kruppa(Fs, motion=motion, image_size=solver_size), S)
+        return _in_pixels(calibrate_kruppa(Fs, motion=motion, image_size=solver_size,
+                                           precondition=preconditions(opts.frame)), S)
 
     return solve
 
@@ -226,7 +228,8 @@ def _real_part_perpendicular(trial: Trial, opts: Options) -> np.ndarray | None:
     residual |M w| / |w|."""
     size = trial.scene.image_size
     S, solver_size = solver_frame(opts.frame, size)
-    P = image_transform(solver_size) @ S  # the solver's coordinates: x_solve = P x_pixels
+    # the solver's coordinates: x_solve = P x_pixels
+    P = (image_transform(solver_size) if preconditions(opts.frame) else np.eye(3)) @ S
     Pi = np.linalg.inv(P)
     Fs = [Pi.T @ F @ Pi for F in trial.fundamentals("isotropic")]
     Fs = [F / np.linalg.norm(F) for F in Fs]
@@ -354,13 +357,13 @@ def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
         for t in range(trials):
             for label, (code, lines) in cases.items():
                 g = trial_rng(seed, t)
-                tr = make_trial(code, 20.0, 1.0, 0.0, g, opts, n_points=n)
+                tr = make_trial(code, 20.0, 1.0, 0.0, g, opts, num_points=n)
                 scene = tr.scene
                 if lines:
                     scene = Scene(points=lines_points(n, g, scene), Ks=scene.Ks,
                                   rotations=scene.rotations, translations=scene.translations,
                                   image_size=scene.image_size, name="three lines")
-                obs = [scene.project(i) for i in range(scene.n_views)]
+                obs = [scene.project(i) for i in range(scene.num_views)]
                 pairs = [(obs[i], obs[j]) for i, j in tr.pairs]
                 Fs = [scene.fundamental(i, j) for i, j in tr.pairs]
                 S, solver_size = solver_frame(opts.frame, scene.image_size)
@@ -368,7 +371,8 @@ def thm4(trials: int, seed: int, opts: Options) -> ExperimentResult:
                     [to_solver_fundamental(F, S) for F in Fs],
                     [to_solver_points(a, S) for a, _ in pairs],
                     [to_solver_points(b, S) for _, b in pairs], code_motion(code),
-                    image_size=solver_size, num_samples=180)
+                    image_size=solver_size, precondition=preconditions(opts.frame),
+                    num_samples=180)
                 kruppa_status.add(str(calibrate_kruppa(Fs, image_size=scene.image_size).status))
                 if cal:
                     e[label].append(intrinsics_error(scene.Ks[0], from_solver(cal.K, S)))

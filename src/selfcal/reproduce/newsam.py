@@ -69,7 +69,7 @@ def degeneracy(trials: int, seed: int, opts: Options) -> ExperimentResult:
         for t in range(trials):
             g = trial_rng(seed, t)
             scene = verging_stereo_head((4.0, 12.0), g, focal=focal, elevation_deg=el,
-                                        n_points=100)
+                                        num_points=100)
             x1 = add_noise(scene.project(0), noise, g)
             x2 = add_noise(scene.project(1), noise, g)
             F = fundamental_8pt(x1, x2)
@@ -115,7 +115,7 @@ def mu_roots_noisy(trials: int, seed: int, opts: Options) -> ExperimentResult:
         g = np.random.default_rng(np.random.SeedSequence([seed, 39, t]))
         f = float(g.uniform(300.0, 3000.0))
         pp = (float(g.uniform(220.0, 420.0)), float(g.uniform(140.0, 340.0)))
-        scene = general_motion(g, n_points=50, K1=simple_intrinsics(f, pp), image_size=size)
+        scene = general_motion(g, num_points=50, K1=simple_intrinsics(f, pp), image_size=size)
         x1 = add_noise(scene.project(0), noise, g)
         x2 = add_noise(scene.project(1), noise, g)
         Fs.append(fundamental_8pt(x1, x2))
@@ -287,7 +287,7 @@ def lstsq(trials: int, seed: int, opts: Options) -> ExperimentResult:
         per: dict[str, list[float | None]] = {k: [] for k in labels}
         for t in range(trials):
             g = trial_rng(seed, t)
-            scene = general_motion(g, n_points=50, K1=simple_intrinsics(f1, pp1),
+            scene = general_motion(g, num_points=50, K1=simple_intrinsics(f1, pp1),
                                    K2=simple_intrinsics(f2, pp2), image_size=size)
             x1 = add_noise(scene.project(0), s, g)
             x2 = add_noise(scene.project(1), s, g)

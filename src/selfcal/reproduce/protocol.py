@@ -6,10 +6,10 @@ The frame. Every calibrator preconditions its input by
 solving its linear system. That choice is not innocent on the paper's camera: it maps
 ``A = [[250, 0, 250], [0, 250, 250], [0, 0, 1]]`` of a 500x500 image to exactly the identity,
 where, for instance, the parallel renormalization is exact for every motion (docs). The
-paper solved in pixels. To solve in pixels with the public calibrators, the inputs are handed
-over in the coordinates ``x_in = S x`` with an image size whose preconditioner is ``S^-1``
-(:func:`solver_frame`): the calibrator's own preconditioning then undoes ``S`` and its system is
-the pixel one; its answer is mapped back by ``K = S^-1 K_in``.
+paper solved in pixels: the calibrators are then called with ``precondition=False``
+(:func:`preconditions`), and the true image size still bounds a plausible K.
+:func:`solver_frame` keeps the hook for a change of coordinates ``x_in = S x`` (identity in
+both frames).
 """
 
 from __future__ import annotations
@@ -19,31 +19,34 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fundamental import fundamental_8pt, homography_dlt
-from ..geometry import image_transform, rotation_about
+from ..geometry import rotation_about
 from ..simulation import AXES, Scene, motion_sequence, parse_motion_code, points_in_view
 from ..simulation.protocols import MA_IMAGE_SIZE
+from ..validation import choice
 from ._runner import Options
 
-__all__ = ["Trial", "from_solver", "make_trial", "solver_frame", "to_solver_fundamental",
-           "to_solver_homography", "to_solver_points"]
+__all__ = ["FRAMES", "Trial", "from_solver", "make_trial", "preconditions", "solver_frame",
+           "to_solver_fundamental", "to_solver_homography", "to_solver_points"]
+
+#: The coordinate frames the calibrators can solve in.
+FRAMES = ("pixels", "preconditioned")
 
 DEPTH_RANGE = (100.0, 400.0)
 
 
 def solver_frame(frame: str, image_size: tuple[int, int]
                  ) -> tuple[np.ndarray, tuple[int, int]]:
-    """``(S, size)`` such that a calibrator given ``x_in = S x`` and ``image_size=size``
-    solves its linear system in ``frame``.
+    """``(S, size)``: the calibrator gets ``x_in = S x`` and ``image_size=size``; both
+    frames use the pixels as they are (``S = I``) and the true size, and differ only in
+    :func:`preconditions`."""
+    choice(frame, "frame", FRAMES)
+    return np.eye(3), tuple(image_size)
 
-    "preconditioned": ``S = I`` and the true size (the calibrator's default). "pixels":
-    ``size = (1, 1)``, whose preconditioner is ``diag(2, 2, 1)`` (centre 0, half-side 1), and
-    ``S = diag(1/2, 1/2, 1)``: the preconditioner undoes ``S`` exactly, so the system is the
-    pixel one, while the inputs keep pixel-sized numbers (a huge ``S`` would make a noisy F
-    look rank-deficient to the calibrator's input check).
-    """
-    if frame == "preconditioned":
-        return np.eye(3), tuple(image_size)
-    return np.linalg.inv(image_transform((1, 1))), (1, 1)
+
+def preconditions(frame: str) -> bool:
+    """The calibrators' ``precondition`` flag of ``frame``: True for "preconditioned",
+    False for "pixels" (the linear system solved in pixels, as the paper)."""
+    return choice(frame, "frame", FRAMES) == "preconditioned"
 
 
 def to_solver_fundamental(F: np.ndarray, S: np.ndarray) -> np.ndarray:
@@ -100,11 +103,11 @@ def _axis(a: object) -> np.ndarray:
 
 
 def _chain_scene(motions: list[tuple[object, object]], angle_deg: float, tr_ratio: float,
-                 g: np.random.Generator, K: np.ndarray, n_points: int, name: str) -> Scene:
+                 g: np.random.Generator, K: np.ndarray, num_points: int, name: str) -> Scene:
     """Views where motion k takes view k-1 to view k, in view k-1's axes (the paper's
     "between consecutive frames"). Same draws and T/R convention as
     :func:`selfcal.simulation.motion_sequence`."""
-    X = points_in_view(K, MA_IMAGE_SIZE, n_points, DEPTH_RANGE, g)
+    X = points_in_view(K, MA_IMAGE_SIZE, num_points, DEPTH_RANGE, g)
     theta = np.radians(angle_deg)
     t_norm = tr_ratio * 2.0 * np.sin(theta / 2.0) * np.mean(DEPTH_RANGE)
     Rs, ts = [np.eye(3)], [np.zeros(3)]
@@ -121,7 +124,7 @@ def _chain_scene(motions: list[tuple[object, object]], angle_deg: float, tr_rati
 def make_trial(code: str, angle_deg: float, tr_ratio: float, noise: float,
                g: np.random.Generator, opts: Options, *,
                motions: list[tuple[object, object]] | None = None,
-               n_points: int = 20) -> Trial:
+               num_points: int = 20) -> Trial:
     """A trial of :func:`selfcal.simulation.ma_protocol` with ``opts.K`` and ``opts.pairing``.
 
     "reference": view k relates to view 0 by motion k (the protocol module's reading), pairs
@@ -139,10 +142,10 @@ def make_trial(code: str, angle_deg: float, tr_ratio: float, noise: float,
         else:
             motions = list(parsed)
     if opts.pairing == "reference":
-        scene = motion_sequence(motions, angle_deg, tr_ratio, g, K=opts.K, n_points=n_points,
+        scene = motion_sequence(motions, angle_deg, tr_ratio, g, K=opts.K, num_points=num_points,
                                 image_size=MA_IMAGE_SIZE, depth_range=DEPTH_RANGE, name=code)
-        pairs = tuple((0, k) for k in range(1, scene.n_views))
+        pairs = tuple((0, k) for k in range(1, scene.num_views))
     else:
-        scene = _chain_scene(motions, angle_deg, tr_ratio, g, opts.K, n_points, code)
-        pairs = tuple((k - 1, k) for k in range(1, scene.n_views))
+        scene = _chain_scene(motions, angle_deg, tr_ratio, g, opts.K, num_points, code)
+        pairs = tuple((k - 1, k) for k in range(1, scene.num_views))
     return Trial(scene, tuple(scene.observations(noise, g)), code, pairs)

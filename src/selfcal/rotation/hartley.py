@@ -20,7 +20,7 @@ from ..geometry import (
     transform_homography,
 )
 from ..results import Calibration, Candidate, Diagnostics, Status
-from ..validation import RANK_TOL, as_matrices, as_matrix, as_positive, unit_max
+from ..validation import RANK_TOL, as_flag, as_matrices, as_matrix, as_positive, unit_max
 
 __all__ = ["calibrate_rotating", "rotating_camera_equations"]
 
@@ -64,7 +64,7 @@ def rotating_camera_equations(H: np.ndarray) -> np.ndarray:
 
 
 def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
-                       image_size: Sequence[float] | None = None,
+                       image_size: Sequence[float] | None = None, precondition: bool = True,
                        rank_tol: float = RANK_TOL, rotation_tol: float = ROTATION_TOL
                        ) -> Calibration:
     """Full intrinsics ``K`` of a camera rotating about its centre, from inter-image
@@ -79,6 +79,11 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
     image_size : (width, height), optional
         Preconditions ``H' = T H T^-1`` (centre to 0, longer side to [-1, 1]). Without it a
         scale-only normalization is estimated from the homographies.
+    precondition : bool
+        Solve the linear system in the preconditioned frame (default: the image centre at
+        the origin, the longer side on [-1, 1] with ``image_size``, else a scale from the
+        data). False solves it in the coordinates as given (the papers' pixel frame, for
+        reproducing their numbers); ``image_size`` then still bounds a plausible K.
     rank_tol : float
         Relative singular-value tolerance of the rank test.
     rotation_tol : float
@@ -135,7 +140,9 @@ def calibrate_rotating(Hs: Sequence[np.ndarray] | np.ndarray, *,
     H = np.array([_sl3(h, f"Hs[{i}]") for i, h in enumerate(H)])
     rank_tol = as_positive(rank_tol, "rank_tol")
     rotation_tol = as_positive(rotation_tol, "rotation_tol")
-    if image_size is not None:
+    if not as_flag(precondition, "precondition"):
+        T = np.eye(3)
+    elif image_size is not None:
         T = image_transform(image_size)
     else:
         T = scale_transform(pixel_scale_from_homographies(H))

@@ -15,7 +15,6 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import intrinsics, rotation_about, rotation_from_axis_angle
 from ..validation import as_rng, as_vector
-from ._renamed import old_count_keywords
 from .scene import Scene
 
 __all__ = [
@@ -108,7 +107,6 @@ def _scene(points, Ks, poses, image_size, name) -> Scene:
                  image_size=tuple(image_size), name=name)
 
 
-@old_count_keywords
 def general_motion(rng: np.random.Generator | int | None = None, *, num_points: int = 100,
                    K1: np.ndarray | None = None, K2: np.ndarray | None = None,
                    focal: float = 800.0, image_size: tuple[int, int] = (640, 480),
@@ -132,7 +130,6 @@ def general_motion(rng: np.random.Generator | int | None = None, *, num_points: 
     return _scene(X, [K1, K2], [(np.eye(3), np.zeros(3)), (R2, t2)], image_size, "general")
 
 
-@old_count_keywords
 def motion_sequence(motions: Sequence[tuple[object, object]], angle_deg: float,
                     tr_ratio: float, rng: np.random.Generator | int | None = None, *,
                     K: np.ndarray | None = None, num_points: int = 20,
@@ -163,7 +160,6 @@ def motion_sequence(motions: Sequence[tuple[object, object]], angle_deg: float,
     return _scene(X, [K] * len(poses), poses, image_size, name or "motion sequence")
 
 
-@old_count_keywords
 def orbital_motion(num_views: int = 3, step_deg: float = 20.0,
                    rng: np.random.Generator | int | None = None, *, radius: float = 10.0,
                    num_points: int = 100, K: np.ndarray | None = None, focal: float = 800.0,
@@ -189,7 +185,6 @@ def orbital_motion(num_views: int = 3, step_deg: float = 20.0,
     return _scene(X, [K] * num_views, poses, image_size, "orbital")
 
 
-@old_count_keywords
 def pure_rotation(axes: Sequence[object] = ("X", "Y"), angle_deg: float = 20.0,
                   rng: np.random.Generator | int | None = None, *, K: np.ndarray | None = None,
                   num_points: int = 50, image_size: tuple[int, int] = (640, 480),
@@ -205,7 +200,6 @@ def pure_rotation(axes: Sequence[object] = ("X", "Y"), angle_deg: float = 20.0,
     return _scene(X, [K] * len(poses), poses, image_size, "pure rotation")
 
 
-@old_count_keywords
 def pure_translation(direction: object = "X", rng: np.random.Generator | int | None = None,
                      *, K: np.ndarray | None = None, num_points: int = 100,
                      image_size: tuple[int, int] = (640, 480), focal: float = 800.0,
@@ -220,7 +214,6 @@ def pure_translation(direction: object = "X", rng: np.random.Generator | int | N
                   "pure translation")
 
 
-@old_count_keywords
 def verging_stereo_head(vergence_deg: tuple[float, float] = (5.0, 5.0),
                         rng: np.random.Generator | int | None = None, *,
                         K1: np.ndarray | None = None, K2: np.ndarray | None = None,
@@ -252,7 +245,6 @@ def verging_stereo_head(vergence_deg: tuple[float, float] = (5.0, 5.0),
     return _scene(X, [K1, K2], poses, image_size, "verging stereo head")
 
 
-@old_count_keywords
 def planar_scene(rng: np.random.Generator | int | None = None, *, num_points: int = 100,
                  K: np.ndarray | None = None, focal: float = 800.0,
                  image_size: tuple[int, int] = (640, 480), distance: float = 6.0,

@@ -33,7 +33,6 @@ import numpy as np
 from ..errors import InputError
 from ..fundamental import fundamental_8pt, homography_dlt
 from ..validation import as_rng
-from ._renamed import old_count_keywords
 from .motions import motion_sequence
 from .scene import Scene
 
@@ -88,7 +87,6 @@ class MaTrial:
         return [homography_dlt(obs[i], obs[j]) for i, j in self.pairs]
 
 
-@old_count_keywords
 def ma_protocol(code: str = "XX-YY-ZZ", angle_deg: float = 20.0, tr_ratio: float = 1.0,
                 noise: float = 0.0, rng: np.random.Generator | int | None = None, *,
                 num_points: int = 20, motions: list[tuple[object, object]] | None = None

@@ -12,7 +12,6 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import fundamental_from_pose, projection_matrix
 from ..validation import as_rng
-from ._renamed import deprecated_count
 
 __all__ = ["Scene"]
 
@@ -45,8 +44,6 @@ class Scene:
     def num_points(self) -> int:
         return len(self.points)
 
-    n_views = deprecated_count("num_views")
-    n_points = deprecated_count("num_points")
 
     def _check(self, i: int) -> None:
         if not 0 <= i < self.num_views:
