@@ -206,7 +206,7 @@ def test_shared_focal_with_two_principal_points(rng: np.random.Generator) -> Non
     K2 = intrinsics_batch(c["f1"], c["pp2"])  # one focal, two principal points
     F = fundamentals(K1, K2, c["R"], c["t"])
     for method in SHARED:
-        r = selfcal.shared_focal_from_fundamental(F, c["pp1"], method, pp2=c["pp2"])
+        r = selfcal.shared_focal_from_fundamental(F, c["pp1"], method, principal_point2=c["pp2"])
         assert bool(r) and np.max(rel(r.f, c["f1"])) < EXACT_REL
 
 
@@ -280,8 +280,8 @@ def test_invariance_to_the_pixel_unit(unit: float, rng: np.random.Generator) -> 
         assert np.max(rel(b.f1, unit * a.f1)) < INVARIANCE_REL
         assert np.max(rel(b.f2, unit * a.f2)) < INVARIANCE_REL
         assert np.allclose(a.diagnostics["class_i"], b.diagnostics["class_i"], rtol=1e-9)
-    s = selfcal.shared_focal_from_fundamental(F2, unit * c["pp1"], pp2=unit * c["pp2"])
-    s0 = selfcal.shared_focal_from_fundamental(c["F"], c["pp1"], pp2=c["pp2"])
+    s = selfcal.shared_focal_from_fundamental(F2, unit * c["pp1"], principal_point2=unit * c["pp2"])
+    s0 = selfcal.shared_focal_from_fundamental(c["F"], c["pp1"], principal_point2=c["pp2"])
     ok = s.ok & s0.ok
     assert np.array_equal(s.status, s0.status)
     assert np.max(rel(s.f[ok], unit * s0.f[ok])) < INVARIANCE_REL

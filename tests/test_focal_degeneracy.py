@@ -8,6 +8,7 @@ import pytest
 
 import selfcal
 from selfcal import Status
+from selfcal.focal import bougnoux_focal_squared
 from selfcal.fundamental import fundamental_8pt
 from selfcal.geometry import hat, intrinsics, rotation_about
 from selfcal.simulation import (
@@ -293,14 +294,10 @@ def test_never_a_number_without_a_status(rng: np.random.Generator) -> None:
 
 def test_bougnoux_formula_fails_silently_where_we_report_the_class() -> None:
     """The plain formula gives 0 or NaN on class (i); the same formula here says why."""
-    from selfcal.focal._backend import SCALAR
-    from selfcal.focal._svd import decompose
-    from selfcal.focal.api import _condition
-    from selfcal.focal.bougnoux import bougnoux_closed_form
-
     F = verging_stereo_head((5.0, 12.0), 0, K1=K1, K2=K2).fundamental(0, 1)
-    A, _ = _condition(SCALAR, tuple(F.ravel().tolist()), *PP, *PP, 400.0)
-    f1sq, f2sq = bougnoux_closed_form(SCALAR, A, decompose(SCALAR, A))
+    T = np.array([[1.0, 0.0, PP[0]], [0.0, 1.0, PP[1]], [0.0, 0.0, 1.0]])
+    D = np.diag([400.0, 400.0, 1.0])
+    f1sq, f2sq = bougnoux_focal_squared(D @ T.T @ F @ T @ D)  # centred, pixels / 400
     # 0 / 0 in rounding: zero, negative, NaN or a number unrelated to the truth
     raw = [400.0 * np.sqrt(v) if v > 0 else np.nan for v in (f1sq, f2sq)]
     assert not (rel(raw[0], 700.0) < 0.01 and rel(raw[1], 900.0) < 0.01)

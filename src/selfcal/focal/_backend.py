@@ -6,15 +6,29 @@ per operation would cost ~1 us each). Both follow IEEE semantics: division by ze
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["NUMPY", "SCALAR"]
+__all__ = ["NUMPY", "SCALAR", "Backend"]
 
 _NAN = float("nan")
 _INF = float("inf")
+
+
+class Backend(NamedTuple):
+    """The elementwise operations a kernel uses, and whether they act on arrays."""
+
+    div: Callable[[Any, Any], Any]
+    sqrt: Callable[[Any], Any]
+    where: Callable[[Any, Any, Any], Any]
+    maximum: Callable[[Any, Any], Any]
+    copysign: Callable[[Any, Any], Any]
+    isfinite: Callable[[Any], Any]
+    logical_not: Callable[[Any], Any]
+    nan: float
+    array: bool
 
 
 def _div(a: float, b: float) -> float:
@@ -42,20 +56,16 @@ def _maximum(a: float, b: float) -> float:
     return a if a >= b else b
 
 
-def _isfinite(x: float) -> bool:
-    return math.isfinite(x)
-
-
 def _not(m: Any) -> bool:
     return not m
 
 
 #: Elementwise operations on numpy arrays (call inside ``np.errstate(all="ignore")``).
-NUMPY = SimpleNamespace(div=np.divide, sqrt=np.sqrt, where=np.where, maximum=np.maximum,
-                        copysign=np.copysign, isfinite=np.isfinite, logical_not=np.logical_not,
-                        nan=np.nan, array=True)
+NUMPY = Backend(div=np.divide, sqrt=np.sqrt, where=np.where, maximum=np.maximum,
+                copysign=np.copysign, isfinite=np.isfinite, logical_not=np.logical_not,
+                nan=np.nan, array=True)
 
 #: The same operations on Python floats.
-SCALAR = SimpleNamespace(div=_div, sqrt=_sqrt, where=_where, maximum=_maximum,
-                         copysign=math.copysign, isfinite=_isfinite, logical_not=_not,
-                         nan=_NAN, array=False)
+SCALAR = Backend(div=_div, sqrt=_sqrt, where=_where, maximum=_maximum,
+                 copysign=math.copysign, isfinite=math.isfinite, logical_not=_not,
+                 nan=_NAN, array=False)

@@ -23,13 +23,15 @@ that, to the same accuracy:
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["FAST_RANK2", "POWER_LIMIT", "RANK_TOL", "decompose", "plane_pairs",
-           "power_refine", "residual_squared", "svd_refine"]
+from ._backend import Backend
+
+__all__ = ["FAST_RANK2", "POWER_LIMIT", "RANK_TOL", "Decomposition", "PlanePairs",
+           "decompose", "exact_u3", "plane_pairs", "power_refine", "residual_squared",
+           "select", "svd_refine"]
 
 #: Below this estimate of s3/s2 the adj(S) column is taken as u3 (error <= (s3/s2)^2 =
 #: 1e-12, far below the noise that made F rank 3; an exact F has s3/s2 ~ 1e-16).
@@ -41,11 +43,44 @@ POWER_LIMIT = 1e-3
 RANK_TOL = 1e-12
 
 
-def decompose(xp: Any, A: tuple) -> SimpleNamespace:
+class Decomposition(NamedTuple):
+    """``S = F F^T`` (upper triangle), ``adj(S)`` and ``u3`` of a conditioned F (see
+    :func:`decompose`); arrays over a chunk or floats."""
+
+    S11: Any
+    S12: Any
+    S13: Any
+    S22: Any
+    S23: Any
+    S33: Any
+    adj: tuple
+    n: tuple
+    trS: Any
+    c2: Any
+    r2: Any
+    suspect: Any
+    rank1: Any
+    lam3: Any
+
+
+class PlanePairs(NamedTuple):
+    """The in-plane singular pairs of a conditioned F (see :func:`plane_pairs`)."""
+
+    s1sq: Any
+    s2sq: Any
+    T: Any
+    u1z: Any
+    u2z: Any
+    a1: Any
+    a2: Any
+    F33: Any
+
+
+def decompose(xp: Backend, A: tuple) -> Decomposition:
     """``S = F F^T``, its adjugate and the candidate ``u3`` of a conditioned F (9 entries,
     row-major, arrays or floats).
 
-    Returns a namespace with ``S11 .. S33`` (upper triangle), ``adj`` (the six entries
+    Returns a record with ``S11 .. S33`` (upper triangle), ``adj`` (the six entries
     ``A11, A22, A33, A12, A13, A23`` of ``adj(S)``), ``n`` (unit candidate u3, 3-tuple),
     ``trS = ||F||^2``, ``c2 = tr adj(S) = s1^2 s2^2 + (s1^2 + s2^2) s3^2``,
     ``lam3 = |F^T n|^2`` (``s3^2`` once n is exact), ``r2 = lam3 trS / c2`` (about
@@ -110,9 +145,8 @@ def decompose(xp: Any, A: tuple) -> SimpleNamespace:
     # s2/s1 below ~1e-6: adj(S), which squares the condition, no longer resolves u3 (nor the
     # rank): those matrices go to LAPACK, which decides rank 1 (RANK_TOL)
     suspect = big <= 1e-12 * (trS * trS)
-    return SimpleNamespace(S11=S11, S12=S12, S13=S13, S22=S22, S23=S23, S33=S33,
-                           adj=(A11, A22, A33, A12, A13, A23), n=(x, y, z), trS=trS, c2=c2,
-                           r2=r2, suspect=suspect, rank1=False, lam3=lam3)
+    return Decomposition(S11, S12, S13, S22, S23, S33, (A11, A22, A33, A12, A13, A23),
+                         (x, y, z), trS, c2, r2, suspect, False, lam3)
 
 
 def residual_squared(A: tuple, n: tuple) -> Any:
@@ -128,10 +162,10 @@ def residual_squared(A: tuple, n: tuple) -> Any:
     return w1
 
 
-def power_refine(xp: Any, dec: SimpleNamespace, steps: int = 2) -> tuple:
-    """``steps`` power iterations ``x <- adj(S) x`` from the candidate u3."""
-    A11, A22, A33, A12, A13, A23 = dec.adj
-    x, y, z = dec.n
+def power_refine(xp: Backend, adj: tuple, n: tuple, steps: int = 2) -> tuple:
+    """``steps`` power iterations ``x <- adj(S) x`` from the candidate u3 ``n``."""
+    A11, A22, A33, A12, A13, A23 = adj
+    x, y, z = n
     for _ in range(steps):
         x, y, z = (A11 * x + A12 * y + A13 * z, A12 * x + A22 * y + A23 * z,
                    A13 * x + A23 * y + A33 * z)
@@ -147,14 +181,54 @@ def svd_refine(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return U[..., :, 2], s
 
 
-def quadratic_form_n(dec: SimpleNamespace, n: tuple) -> Any:
-    """``n^T S n = |F^T n|^2``: s3^2 for the exact u3."""
-    nx, ny, nz = n
-    return (dec.S11 * nx * nx + dec.S22 * ny * ny + dec.S33 * nz * nz
-            + 2.0 * (dec.S12 * nx * ny + dec.S13 * nx * nz + dec.S23 * ny * nz))
+def exact_u3(xp: Backend, A: tuple, dec: Decomposition, skip: Any) -> Decomposition:
+    """``dec`` with the exact u3 where the adj(S) column is not (rank-3 F: power steps or
+    LAPACK; ill-conditioned F: LAPACK, which also decides rank 1), and lam3, rank1 updated.
+    Items where ``skip`` is set (``||f3|| = 0``) are left as they are."""
+    need = ((dec.r2 > FAST_RANK2 ** 2) | dec.suspect) & xp.logical_not(skip)
+    if not xp.array:
+        if not need:
+            return dec
+        rank1 = False
+        if dec.r2 <= POWER_LIMIT ** 2 and not dec.suspect:
+            n = power_refine(xp, dec.adj, dec.n)
+        else:
+            u, sv = svd_refine(np.array(A, dtype=np.float64).reshape(3, 3))
+            n = tuple(float(c) for c in u)
+            rank1 = bool(sv[1] <= RANK_TOL * sv[0])
+        return dec._replace(n=n, lam3=residual_squared(A, n), rank1=rank1)
+    idx = np.flatnonzero(need)
+    if idx.size == 0:
+        return dec
+    n = [np.array(c, dtype=np.float64, copy=True) for c in dec.n]
+    lam3 = np.array(dec.lam3, dtype=np.float64, copy=True)
+    rank1 = np.zeros(len(lam3), dtype=bool)
+    power = (dec.r2[idx] <= POWER_LIMIT ** 2) & ~dec.suspect[idx]
+    for sel, use_power in ((idx[power], True), (idx[~power], False)):
+        if sel.size == 0:
+            continue
+        if use_power:
+            u = power_refine(xp, tuple(c[sel] for c in dec.adj), tuple(c[sel] for c in dec.n))
+        else:
+            uu, sv = svd_refine(np.stack([a[sel] for a in A], axis=-1).reshape(-1, 3, 3))
+            u = tuple(uu.T)
+            rank1[sel] = sv[:, 1] <= RANK_TOL * sv[:, 0]
+        for k in range(3):
+            n[k][sel] = u[k]
+        lam3[sel] = residual_squared(tuple(a[sel] for a in A), u)
+    return dec._replace(n=tuple(n), lam3=lam3, rank1=rank1)
 
 
-def plane_pairs(xp: Any, A: tuple, dec: SimpleNamespace) -> SimpleNamespace:
+def select(dec: Decomposition, idx: np.ndarray) -> Decomposition:
+    """The items ``idx`` of a chunk's decomposition."""
+    def take(v: Any) -> Any:
+        if isinstance(v, tuple):
+            return tuple(take(c) for c in v)
+        return v[idx] if isinstance(v, np.ndarray) and v.ndim else v
+    return Decomposition(*(take(v) for v in dec))
+
+
+def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     """The in-plane singular pairs of a conditioned F: ``s1^2 >= s2^2``, ``u1z, u2z``
     (``u_k . i3``), ``a1, a2`` (``u_k . f3 = s_k v_k . i3``) and the rank-2 ``F33``.
 
@@ -198,8 +272,5 @@ def plane_pairs(xp: Any, A: tuple, dec: SimpleNamespace) -> SimpleNamespace:
     a1 = e1x * a13 + e1y * a23
     a2 = e2x * a13 + e2y * a23 + e2z * a33
     nf3 = nx * a13 + ny * a23 + nz * a33
-    return SimpleNamespace(
-        s1sq=0.5 * (T + c), s2sq=0.5 * (T - c), T=T,
-        u1z=st * b2, u2z=ct * b2,
-        a1=ct * a1 + st * a2, a2=ct * a2 - st * a1,
-        F33=a33 - nf3 * nz)
+    return PlanePairs(s1sq=0.5 * (T + c), s2sq=0.5 * (T - c), T=T, u1z=st * b2, u2z=ct * b2,
+                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz)

@@ -20,13 +20,18 @@ why. Here it runs behind the same conditioning and the same degeneracy classific
 
 from __future__ import annotations
 
-from types import SimpleNamespace
 from typing import Any
 
-__all__ = ["bougnoux_closed_form"]
+import numpy as np
+
+from ._backend import Backend
+from ._svd import Decomposition
+from .conditioning import prepare_array
+
+__all__ = ["bougnoux_closed_form", "bougnoux_focal_squared"]
 
 
-def bougnoux_closed_form(xp: Any, A: tuple, dec: SimpleNamespace) -> tuple[Any, Any]:
+def bougnoux_closed_form(xp: Backend, A: tuple, dec: Decomposition) -> tuple[Any, Any]:
     """``(f1^2, f2^2)`` of a conditioned F (principal points at the origin), see above.
 
     The epipoles are the singular vectors of the smallest singular value: ``e2 = u3`` and
@@ -50,3 +55,24 @@ def bougnoux_closed_form(xp: Any, A: tuple, dec: SimpleNamespace) -> tuple[Any, 
     p2 = h1 * a21 + h2 * a22
     f2sq = -xp.div(a33 * (h1 * a31 + h2 * a32), a13 * p1 + a23 * p2)
     return f1sq, f2sq
+
+
+def bougnoux_focal_squared(F: np.ndarray) -> tuple[Any, Any]:
+    """``(f1^2, f2^2)`` by Bougnoux's formula for a plain ``(3, 3)`` or ``(N, 3, 3)`` array.
+
+    Parameters
+    ----------
+    F : (3, 3) or (N, 3, 3) ndarray
+        Fundamental matrices in centred coordinates (principal points at the origin), any
+        pixel unit ``u``. Not validated.
+
+    Returns
+    -------
+    f1_squared, f2_squared : float or (N,) ndarray
+        In ``u^2``; 0, NaN or negative on the degenerate classes and under noise, without a
+        reason: :func:`selfcal.focal_lengths_from_fundamental` with ``method="bougnoux"``
+        gives a status.
+    """
+    xp, c = prepare_array(F)
+    with np.errstate(all="ignore"):
+        return bougnoux_closed_form(xp, c.A, c.dec)

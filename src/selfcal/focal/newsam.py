@@ -1,11 +1,14 @@
 """Newsam, Huynh, Brooks and Pan (1996): two focal lengths from one F by a 3x3 linear system,
 its two degeneracy factors, and the quadratic for a shared focal length.
 
-Every function here works on a *conditioned* F (principal points at the origin, pixels divided
-by the conditioning scale, ``||f3|| = 1``; see :mod:`selfcal.focal.api`) given as its nine
+The kernels work on a *conditioned* F (principal points at the origin, pixels divided by the
+conditioning scale, ``||f3|| = 1``; :mod:`selfcal.focal.conditioning`) given as its nine
 entries in row-major order, numpy arrays (elementwise over a batch) or Python floats, through
-a back end ``xp`` (:mod:`selfcal.focal._backend`). The public, validated entry points are
-:func:`selfcal.focal_lengths_from_fundamental` and :func:`selfcal.shared_focal_from_fundamental`.
+a back end ``xp`` (:mod:`selfcal.focal._backend`). :func:`newsam_focal_squared` and
+:func:`newsam_shared_focal_squared` run them on a plain ``(3, 3)`` or ``(N, 3, 3)`` array of
+centred F's, without validation or classification; the validated entry points with a status
+are :func:`selfcal.focal_lengths_from_fundamental` and
+:func:`selfcal.shared_focal_from_fundamental`.
 
 Conventions. The paper writes image points ``q = (x, y, -f)`` (``A = diag(1, 1, -1/f)``) and
 ``m'^T F m = 0`` with F's right factor ``A^-1`` belonging to the unprimed camera. selfcal's
@@ -36,18 +39,49 @@ basis ``u1, u2``.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["degeneracy_factors", "newsam_linear_system", "shared_quadratic",
+from ._backend import Backend
+from ._svd import Decomposition, PlanePairs, plane_pairs
+from .conditioning import prepare_array
+from .thresholds import LINEAR_TOL
+
+__all__ = ["Factors", "SharedRoots", "degeneracy_factors", "newsam_focal_squared",
+           "newsam_linear_system", "newsam_shared_focal_squared", "shared_quadratic",
            "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
 
-def degeneracy_factors(xp: Any, A: tuple, dec: SimpleNamespace) -> SimpleNamespace:
+class Factors(NamedTuple):
+    """The factors of ``det C`` (27) and their scores (see :func:`degeneracy_factors`)."""
+
+    D28: Any
+    D29: Any
+    nf3: Any
+    T: Any
+    class_i: Any
+    class_ii: Any
+
+
+class SharedRoots(NamedTuple):
+    """The roots of (39) and the choice among them (see :func:`solve_shared_quadratic`)."""
+
+    mu: Any
+    valid: Any
+    residual: Any
+    derivative: Any
+    linear: Any
+    mu_lo: Any
+    mu_hi: Any
+    a: Any
+    b: Any
+    c: Any
+
+
+def degeneracy_factors(xp: Backend, A: tuple, dec: Decomposition) -> Factors:
     """The two factors of ``det C`` (27) and their scale-free scores.
 
     Returns ``D28 = a . b`` (= F33 of the rank-2 F, eq. 31) and ``D29 = u3 . (f3 x i3)``
@@ -71,11 +105,10 @@ def degeneracy_factors(xp: Any, A: tuple, dec: SimpleNamespace) -> SimpleNamespa
     D29 = nx * a23 - ny * a13
     T = dec.trS - dec.lam3
     inv = xp.div(_SQRT2, xp.sqrt(T))
-    return SimpleNamespace(D28=D28, D29=D29, nf3=nf3, T=T, class_i=abs(D28) * inv,
-                           class_ii=abs(D29) * inv)
+    return Factors(D28, D29, nf3, T, abs(D28) * inv, abs(D29) * inv)
 
 
-def translation_score(xp: Any, A: tuple, rho: Any = 1.0) -> Any:
+def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     """Norm of the diagonal and of the symmetric part of the upper-left block of a conditioned
     F, relative to ``||F||``, after rescaling pixels by ``1 / rho`` (``rho`` = the focal
     length in conditioned units, so that no block is scaled away): zero for a pure translation
@@ -89,7 +122,7 @@ def translation_score(xp: Any, A: tuple, rho: Any = 1.0) -> Any:
     return xp.sqrt(xp.div(pt, tl + off + a33 * a33)) * _SQRT2
 
 
-def two_focal_closed_form(xp: Any, A: tuple, dec: SimpleNamespace, fac: SimpleNamespace
+def two_focal_closed_form(xp: Backend, A: tuple, dec: Decomposition, fac: Factors
                           ) -> tuple[Any, Any]:
     """``(f1^2, f2^2)`` in conditioned units: the solution of (26) by Cramer's rule.
 
@@ -146,7 +179,7 @@ def newsam_linear_system(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return C, s
 
 
-def shared_quadratic(pp: SimpleNamespace) -> tuple[Any, Any, Any]:
+def shared_quadratic(pp: PlanePairs) -> tuple[Any, Any, Any]:
     """Coefficients ``(a, b, c)`` of ``a mu^2 + b mu + c = 0`` (39), ``mu = f^-2 - 1`` (18).
 
     From the in-plane singular pairs (:func:`selfcal.focal._svd.plane_pairs`):
@@ -159,7 +192,7 @@ def shared_quadratic(pp: SimpleNamespace) -> tuple[Any, Any, Any]:
     return a, b, c
 
 
-def _kruppa_residual(xp: Any, pp: SimpleNamespace, mu: Any) -> Any:
+def _kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
     """Relative residual of the off-diagonal entries of (36) at ``mu``.
 
     With ``X = F W F^T W``, ``W = I + mu i3 i3^T``, (36) says ``u_i^T X u_j = lambda delta_ij``
@@ -177,8 +210,8 @@ def _kruppa_residual(xp: Any, pp: SimpleNamespace, mu: Any) -> Any:
     return xp.div(abs(e12) + abs(e21), abs(d11) + abs(d22))
 
 
-def solve_shared_quadratic(xp: Any, pp: SimpleNamespace, linear_tol: float
-                           ) -> SimpleNamespace:
+def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINEAR_TOL
+                           ) -> SharedRoots:
     """Roots of (39) and the documented choice among them.
 
     * The mu^2 coefficient carries ``F33`` (factor 28): when ``|a| <= linear_tol (|b| + |c|)``
@@ -217,7 +250,38 @@ def solve_shared_quadratic(xp: Any, pp: SimpleNamespace, linear_tol: float
     pick_b = xp.where(ok_a == ok_b, fin_b & (better_b | xp.logical_not(fin_a)), ok_b)
     mu = xp.where(pick_b, mu_b, mu_a)
     lo_b = mu_b < mu_a
-    return SimpleNamespace(
+    return SharedRoots(
         mu=mu, valid=ok_a | ok_b, residual=xp.where(pick_b, res_b, res_a),
         derivative=abs(xp.where(lin, b, 2.0 * a * mu + b)), linear=lin,
         mu_lo=xp.where(lo_b, mu_b, mu_a), mu_hi=xp.where(lo_b, mu_a, mu_b), a=a, b=b, c=c)
+
+
+def newsam_focal_squared(F: np.ndarray) -> tuple[Any, Any]:
+    """``(f1^2, f2^2)`` of (26) for a plain ``(3, 3)`` or ``(N, 3, 3)`` array.
+
+    Parameters
+    ----------
+    F : (3, 3) or (N, 3, 3) ndarray
+        Fundamental matrices in centred coordinates (principal points at the origin), in any
+        pixel unit ``u`` (best: one of the order of the focal lengths). Not validated.
+
+    Returns
+    -------
+    f1_squared, f2_squared : float or (N,) ndarray
+        In ``u^2``; NaN, inf or negative where (26) has no admissible solution (det C = 0 on
+        the degenerate classes, noise). No classification: use
+        :func:`selfcal.focal_lengths_from_fundamental` for a status.
+    """
+    xp, c = prepare_array(F)
+    with np.errstate(all="ignore"):
+        return two_focal_closed_form(xp, c.A, c.dec, degeneracy_factors(xp, c.A, c.dec))
+
+
+def newsam_shared_focal_squared(F: np.ndarray) -> Any:
+    """``f^2 = 1 / (1 + mu)`` at the chosen root of (39) for a plain ``(3, 3)`` or
+    ``(N, 3, 3)`` array of centred F's (as :func:`newsam_focal_squared`; not validated, no
+    classification: use :func:`selfcal.shared_focal_from_fundamental` for a status)."""
+    xp, c = prepare_array(F)
+    with np.errstate(all="ignore"):
+        roots = solve_shared_quadratic(xp, plane_pairs(xp, c.A, c.dec))
+        return xp.div(1.0, 1.0 + roots.mu)

@@ -32,17 +32,36 @@ essential matrix and its singular basis is arbitrary), which the quadratic does 
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-from typing import Any
+from typing import Any, NamedTuple
 
-__all__ = ["sturm_closed_form"]
+import numpy as np
+
+from ._backend import Backend
+from ._svd import PlanePairs, plane_pairs
+from .conditioning import prepare_array
+from .thresholds import LINEAR_TOL, SHARED_THRESHOLD
+
+__all__ = ["SturmSolution", "sturm_closed_form", "sturm_shared_focal_squared"]
 
 
-def sturm_closed_form(xp: Any, pp: SimpleNamespace, threshold: float, linear_tol: float
-                      ) -> SimpleNamespace:
+class SturmSolution(NamedTuple):
+    """Sturm's estimate and its scores (see :func:`sturm_closed_form`)."""
+
+    fsq: Any
+    quadratic_score: Any
+    linear_score: Any
+    score: Any
+    residual: Any
+    valid: Any
+    ambiguous: Any
+    degenerate: Any
+
+
+def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THRESHOLD,
+                      linear_tol: float = LINEAR_TOL) -> SturmSolution:
     """``f^2`` (conditioned units) from the in-plane singular pairs of a conditioned F.
 
-    Returns a namespace: ``fsq``; ``quadratic_score = x |Q'(x)| / ||F||^2`` at the chosen root
+    Returns a record: ``fsq``; ``quadratic_score = x |Q'(x)| / ||F||^2`` at the chosen root
     of the quadratic Q (its relative sensitivity: ``delta x / x ~ delta Q / (x Q'(x))``);
     ``linear_score = sqrt(A1^2 + A2^2) / ||F||`` (size of the x-coefficients of L1, L2);
     ``score`` (that of the equation used); ``residual`` (of L1, L2 at the estimate, relative to
@@ -102,6 +121,19 @@ def sturm_closed_form(xp: Any, pp: SimpleNamespace, threshold: float, linear_tol
                                                                   q_score, 0.0), lin_score)))
     degenerate = xp.logical_not(valid | ambiguous) & xp.logical_not(
         (q_score >= threshold) | (lin_score >= threshold))
-    return SimpleNamespace(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
-                           score=score, residual=lin_res(fsq), valid=valid,
-                           ambiguous=ambiguous, degenerate=degenerate)
+    return SturmSolution(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
+                         score=score, residual=lin_res(fsq), valid=valid,
+                         ambiguous=ambiguous, degenerate=degenerate)
+
+
+def sturm_shared_focal_squared(F: np.ndarray, threshold: float = SHARED_THRESHOLD) -> Any:
+    """Sturm's ``f^2`` for a plain ``(3, 3)`` or ``(N, 3, 3)`` array of F's in centred
+    coordinates (principal points at the origin, any pixel unit ``u``; not validated).
+
+    Returns ``f^2`` in ``u^2`` (float or (N,) array) from the equation
+    :func:`sturm_closed_form` chooses at ``threshold``; no classification:
+    :func:`selfcal.shared_focal_from_fundamental` with ``method="sturm"`` gives a status.
+    """
+    xp, c = prepare_array(F)
+    with np.errstate(all="ignore"):
+        return sturm_closed_form(xp, plane_pairs(xp, c.A, c.dec), threshold).fsq

@@ -1,0 +1,112 @@
+"""Result assembly: a kernel record (:mod:`selfcal.focal.classify`) becomes a
+:class:`~selfcal.results.FocalResult` with its status, message and diagnostics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..results import Diagnostics, FocalResult
+from .classify import RANK1, Request, SharedValues, TwoFocalValues
+from .outcomes import CONFIGURATION, MESSAGE, OUTCOMES, STATUS, Outcome
+
+__all__ = ["build_result"]
+
+_SCORES_TWO = ("class_i", "class_ii", "factor_28", "factor_29", "det_C", "f1_squared",
+               "f2_squared", "scale")
+_SCORES_SHARED = ("shared_score", "translation", "class_i", "class_ii", "f_squared", "mu",
+                  "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear", "linear_score",
+                  "quadratic_score", "scale")
+
+O = Outcome
+
+
+def _raise_rank(code: Any, batch: bool) -> None:
+    bad = np.flatnonzero(code == RANK1) if batch else ([0] if code == RANK1 else [])
+    if len(bad):
+        where = f" at indices {bad[:10].tolist()}" if batch else ""
+        more = f" (and {len(bad) - 10} more)" if len(bad) > 10 else ""
+        raise InputError(f"F: expected rank 2, got a rank-deficient F (rank 1){where}{more}")
+
+
+def _detail(code: int, v: Any, threshold: float) -> str:
+    """The numbers behind a single result's message."""
+    if code in (O.CLASS_I, O.TRANSLATION, O.BOTH, O.CLASS_II):
+        return (f"class (i) score {v.class_i:.3g}, class (ii) score {v.class_ii:.3g}, "
+                f"threshold {threshold:g}")
+    if code in (O.IMAG_1, O.IMAG_2, O.IMAG_12):
+        return f"f1^2 = {v.f1_squared:.4g} px^2, f2^2 = {v.f2_squared:.4g} px^2"
+    if code in (O.S_DEGENERATE, O.S_TRANSLATION):
+        return f"score {v.shared_score:.3g} < threshold {threshold:g}"
+    if code == O.S_IMAGINARY:
+        if not np.isfinite(v.f_squared):  # no real root at all, not a negative one
+            return "the quadratic (39) has complex roots"
+        return f"f^2 = {v.f_squared:.4g} px^2"
+    return ""
+
+
+def _summary(v: Any, method: str, solver: str) -> str:
+    how = f"{method} ({solver})" if solver else method
+    if isinstance(v, SharedValues):
+        return f"{how}: f = {v.f:.6g} px (score {v.shared_score:.3g})"
+    return (f"{how}: f1 = {v.f1:.6g} px, f2 = {v.f2:.6g} px (class (i) score "
+            f"{v.class_i:.3g}, class (ii) score {v.class_ii:.3g})")
+
+
+def _filled(table: np.ndarray, n: int, idx: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """``table[code]`` for a batch of ``n`` that is OK except at ``idx`` (fill, then fix: 2x
+    faster than indexing an object table everywhere)."""
+    out = np.empty(n, dtype=object)
+    out[:] = table[O.OK]
+    out[idx] = table[codes]
+    return out
+
+
+def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Request,
+                 solver: str = "") -> FocalResult:
+    """The result of ``request`` for the kernel record ``v`` of ``F`` (batch or single).
+
+    Raises InputError for a rank-1 F (no camera pair produces one)."""
+    batch = F.ndim == 3
+    _raise_rank(v.code, batch)
+    shared = isinstance(v, SharedValues)
+    scores: dict[str, Any] = {}
+    for k in _SCORES_SHARED if shared else _SCORES_TWO:
+        x = getattr(v, k)
+        if x is not None:
+            scores[k] = x
+    scores["threshold"] = request.threshold
+    names = ("f",) if shared else ("f1", "f2")
+    if batch:
+        code = v.code
+        bad = np.flatnonzero(code != O.OK)
+        est = {}
+        for k in names:
+            x = getattr(v, k)
+            x[bad] = np.nan
+            est[k] = x
+        sub = code[bad]
+        n = len(code)
+        diag = Diagnostics(message=_filled(MESSAGE, n, bad, sub), residual=v.residual,
+                           configuration=_filled(CONFIGURATION, n, bad, sub), scores=scores)
+        status = _filled(STATUS, n, bad, sub)
+    else:
+        code = int(v.code)
+        ok = code == O.OK
+        status, config, msg = OUTCOMES[code]
+        if ok:
+            msg = _summary(v, request.method, solver)
+        else:
+            detail = _detail(code, v, request.threshold)
+            msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
+        est = {k: (float(getattr(v, k)) if ok else None) for k in names}
+        diag = Diagnostics(message=msg, configuration=config,
+                           singular_values=np.array(v.singular_values, dtype=np.float64),
+                           residual=float(v.residual), scores=scores)
+    if shared:
+        return FocalResult(f1=est["f"], f2=est["f"], f=est["f"], status=status,
+                           diagnostics=diag, F=F, method=request.method)
+    return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
+                       method=request.method)

@@ -1,0 +1,98 @@
+"""The driver: one F on Python floats, a batch ``(N, 3, 3)`` elementwise in chunks of
+:data:`CHUNK` matrices (numpy, no Python loop over N), each chunk validated as it is read
+(:func:`selfcal.focal.inputs.check_chunk`); with the default scale, one more pass at the
+estimate where it is far from the scale."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._backend import NUMPY, SCALAR
+from .classify import OK, Request, SharedValues, TwoFocalValues, evaluate
+from .inputs import FocalInputs, check_chunk
+
+__all__ = ["CHUNK", "solve"]
+
+#: Matrices per elementwise pass: the working set stays in the L2 cache.
+CHUNK = 8192
+
+Values = TwoFocalValues | SharedValues
+
+
+def _estimate_scale(v: Values) -> Any:
+    """The estimated focal length (geometric mean of the two), the scale to re-solve at."""
+    if isinstance(v, SharedValues):
+        return v.f
+    return np.sqrt(v.f1 * v.f2) if isinstance(v.f1, np.ndarray) else (v.f1 * v.f2) ** 0.5
+
+
+def _solve_single(inputs: FocalInputs, request: Request) -> Values:
+    (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
+    F9 = inputs.F9
+    v = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, inputs.scale, request)._replace(
+        scale=inputs.scale)
+    if inputs.auto_scale and v.code == OK and v.far:
+        est = _estimate_scale(v)
+        again = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, est, request)
+        if again.code == OK:
+            v = again._replace(scale=est)
+    return v
+
+
+def _columns(p: np.ndarray) -> list[Any]:
+    if p.ndim == 1:
+        return [float(p[0]), float(p[1])]
+    return [np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])]
+
+
+def _dtype(name: str, x: Any) -> Any:
+    if name == "code":
+        return np.int8
+    return bool if np.asarray(x).dtype == bool else np.float64
+
+
+def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
+                  ) -> Values:
+    n = F.shape[0]
+    Fv = F.reshape(n, 9)
+    cols = _columns(p1) + _columns(p2)
+    sv = float(s) if np.ndim(s) == 0 else np.ascontiguousarray(s, dtype=np.float64)
+    out: dict[str, np.ndarray] = {}
+    with np.errstate(all="ignore"):
+        for start in range(0, n, CHUNK):
+            sl = slice(start, min(start + CHUNK, n))
+            F9 = np.ascontiguousarray(Fv[sl].T)  # this chunk's own copy, unit-scaled in place
+            check_chunk(F9, F)
+            args = [c if isinstance(c, float) else c[sl] for c in cols]
+            v = evaluate(NUMPY, F9, *args, sv if isinstance(sv, float) else sv[sl], request)
+            if not out:
+                out = {k: np.empty(n, dtype=_dtype(k, x))
+                       for k, x in v._asdict().items() if x is not None}
+            for k, a in out.items():
+                a[sl] = getattr(v, k)
+    out["scale"] = np.broadcast_to(sv, (n,)).copy()
+    return type(v)(**out)
+
+
+def solve(inputs: FocalInputs, request: Request) -> Values:
+    """Estimates, scores and outcome codes for validated ``inputs`` (floats for one F, arrays
+    of shape (N,) for a batch)."""
+    if not inputs.batch:
+        return _solve_single(inputs, request)
+    F, p1, p2 = inputs.F, inputs.p1, inputs.p2
+    v = _solve_chunks(F, p1, p2, inputs.scale, request)
+    if inputs.auto_scale:
+        far = np.flatnonzero(v.far & (v.code == OK))
+        if far.size:
+            sub = type(v)(*(x[far] if isinstance(x, np.ndarray) else x for x in v))
+            again = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
+                                  p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
+                                  request)
+            good = again.code == OK
+            keep = far[good]
+            for k, x in v._asdict().items():
+                if isinstance(x, np.ndarray):
+                    x[keep] = getattr(again, k)[good]
+    return v

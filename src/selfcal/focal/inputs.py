@@ -1,0 +1,177 @@
+"""Validation of the focal entry points' inputs: one F on plain Python floats (no numpy
+machinery on a batch of one), a batch by chunks inside the driver (finiteness, the
+unit scaling and the rank-3 check share the chunk the kernels read anyway, so the stack is
+neither copied nor read again)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, require_finite
+
+__all__ = ["FocalInputs", "check_chunk", "threshold_value", "validate_inputs"]
+
+_RANK3_LIMIT2 = NOT_RANK_TWO ** 2
+
+
+@dataclass(frozen=True)
+class FocalInputs:
+    """Validated inputs of one call.
+
+    ``F`` the float64 array as given (``(3, 3)`` or ``(N, 3, 3)``; a batch is validated and
+    unit-scaled chunk by chunk in :mod:`selfcal.focal.batching`); ``F9`` for a single F its
+    nine entries divided by the largest magnitude (checked finite and not clearly rank 3);
+    ``p1``, ``p2`` the principal points (``(x, y)`` floats for a single F, else arrays of
+    shape (2,) or (N, 2)); ``scale`` in pixels; ``auto_scale`` when it was the default.
+    """
+
+    F: np.ndarray
+    F9: list[float] | None
+    p1: Any
+    p2: Any
+    scale: Any
+    auto_scale: bool
+
+    @property
+    def batch(self) -> bool:
+        return self.F.ndim == 3
+
+
+def _rank3_error(where: str = "") -> InputError:
+    return InputError(f"F: expected a rank-2 fundamental matrix, got rank 3{where} "
+                      f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
+
+
+def _det_and_norm2(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a31: Any,
+                   a32: Any, a33: Any) -> tuple[Any, Any]:
+    """``det F`` by cofactors and ``||F||_F^2`` (floats or arrays)."""
+    det = (a11 * (a22 * a33 - a23 * a32) + a12 * (a23 * a31 - a21 * a33)
+           + a13 * (a21 * a32 - a22 * a31))
+    n2 = (a11 * a11 + a12 * a12 + a13 * a13 + a21 * a21 + a22 * a22 + a23 * a23
+          + a31 * a31 + a32 * a32 + a33 * a33)
+    return det, n2
+
+
+def check_chunk(F9: np.ndarray, F: np.ndarray) -> None:
+    """Validate and unit-scale a chunk ``F9`` (9, m) of the stack ``F`` in place: finite
+    entries, divided by each matrix's largest magnitude (the kernels square entries; F is
+    defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow), and not
+    clearly rank 3 (``|det F| / ||F||^3 <= NOT_RANK_TWO``, from a cofactor determinant).
+    Raises InputError naming the items of ``F`` at fault."""
+    top = np.abs(F9).max(axis=0)  # NaN propagates, inf reaches it
+    if not np.isfinite(top).all():
+        require_finite(F, "F")
+    np.divide(F9, np.where(top > 0.0, top, 1.0), out=F9)
+    det, n2 = _det_and_norm2(*F9)
+    if np.any(det * det > _RANK3_LIMIT2 * (n2 * n2 * n2)):
+        bad = np.flatnonzero(rank_two_violation(F) > NOT_RANK_TWO)
+        raise _rank3_error(f" at indices {bad[:10].tolist()}")
+
+
+def _single_F(F: np.ndarray) -> list[float]:
+    F9 = F.ravel().tolist()
+    if not all(map(math.isfinite, F9)):
+        require_finite(F, "F")
+    top = max(map(abs, F9))
+    if top > 0.0:
+        F9 = [x / top for x in F9]
+    det, n2 = _det_and_norm2(*F9)
+    if det * det > _RANK3_LIMIT2 * (n2 * n2 * n2):
+        raise _rank3_error()
+    return F9
+
+
+def _point(p: object, name: str, n: int | None) -> np.ndarray:
+    a = require_finite(as_float_array(p, name), name)
+    if a.shape == (2,):
+        return a
+    if a.ndim == 2 and a.shape[1] == 2 and n is not None and a.shape[0] == n:
+        return a
+    want = "(2,)" if n is None else f"(2,) or ({n}, 2)"
+    raise InputError(f"{name}: expected a principal point of shape {want}, got shape {a.shape}")
+
+
+def _point_floats(p: object, name: str) -> tuple[float, float]:
+    """A principal point of a single F as two floats (plain Python on the common inputs)."""
+    if type(p) in (tuple, list) and len(p) == 2:  # type: ignore[arg-type]
+        try:
+            x, y = float(p[0]), float(p[1])  # type: ignore[index]
+        except (TypeError, ValueError):
+            x = y = math.nan
+        if math.isfinite(x) and math.isfinite(y):
+            return x, y
+    a = _point(p, name, None)
+    return float(a[0]), float(a[1])
+
+
+def _scale_batch(scale: object, p1: np.ndarray, p2: np.ndarray, n: int) -> Any:
+    if scale is None:
+        # half the image diagonal when the principal points are at the image centres
+        if p1.ndim == 1 and p2.ndim == 1:
+            d = 0.5 * (math.hypot(p1[0], p1[1]) + math.hypot(p2[0], p2[1]))
+            return d if d > 0 else 1.0
+        # sqrt of squares: pixel values cannot overflow, and np.hypot is 3x slower here
+        d = 0.5 * (np.sqrt(p1[..., 0] ** 2 + p1[..., 1] ** 2)
+                   + np.sqrt(p2[..., 0] ** 2 + p2[..., 1] ** 2))
+        return np.where(d > 0, d, 1.0)
+    return _explicit_scale(scale, n)
+
+
+def _explicit_scale(scale: object, n: int | None) -> Any:
+    if type(scale) in (int, float) and n is None:
+        s = float(scale)  # type: ignore[arg-type]
+        if math.isfinite(s) and s > 0:
+            return s
+    a = require_finite(as_float_array(scale, "scale"), "scale")
+    if not (a.shape == () or (n is not None and a.shape == (n,))):
+        want = "a number" if n is None else f"a number or an array of shape ({n},)"
+        raise InputError(f"scale: expected {want}, got shape {a.shape}")
+    if np.any(a <= 0):
+        raise InputError("scale: expected positive values (pixels), got a value <= 0")
+    return float(a) if a.shape == () else a
+
+
+def validate_inputs(F: object, principal_point1: object, principal_point2: object,
+                    scale: object, names: tuple[str, str] = ("principal_point1",
+                                                             "principal_point2")
+                    ) -> FocalInputs:
+    """Check F's shape, the principal points and the scale; for a single F also its
+    entries (a batch's entries are checked by chunk, :func:`check_chunk`)."""
+    Fa = as_float_array(F, "F")
+    if Fa.shape == (3, 3):
+        F9 = _single_F(Fa)
+        p1 = _point_floats(principal_point1, names[0])
+        p2 = _point_floats(principal_point2, names[1])
+        if scale is None:
+            d = 0.5 * (math.hypot(*p1) + math.hypot(*p2))
+            s: Any = d if d > 0 else 1.0
+        else:
+            s = _explicit_scale(scale, None)
+        return FocalInputs(Fa, F9, p1, p2, s, scale is None)
+    if Fa.ndim != 3 or Fa.shape[1:] != (3, 3):
+        raise InputError(f"F: expected an array of shape (3, 3) or (N, 3, 3), got shape "
+                         f"{Fa.shape}")
+    if Fa.shape[0] == 0:
+        raise InputError("F: expected at least one matrix, got an empty batch")
+    n = Fa.shape[0]
+    a1 = _point(principal_point1, names[0], n)
+    a2 = _point(principal_point2, names[1], n)
+    return FocalInputs(Fa, None, a1, a2, _scale_batch(scale, a1, a2, n), scale is None)
+
+
+def threshold_value(value: object, default: float) -> float:
+    """A degeneracy threshold: a finite number >= 0, or ``default`` for None."""
+    if value is None:
+        return default
+    try:
+        t = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"threshold: expected a number >= 0, got {value!r}") from None
+    if not math.isfinite(t) or t < 0:
+        raise InputError(f"threshold: expected a finite number >= 0, got {value!r}")
+    return t
