@@ -30,8 +30,8 @@ import numpy as np
 from ._backend import Backend
 
 __all__ = ["FAST_RANK2", "POWER_LIMIT", "RANK_TOL", "Decomposition", "PlanePairs",
-           "decompose", "exact_u3", "plane_pairs", "power_refine", "residual_squared",
-           "select", "svd_refine"]
+           "decompose", "exact_u3", "needs_exact_u3", "plane_pairs", "power_refine",
+           "residual_squared", "select", "svd_refine"]
 
 #: Below this estimate of s3/s2 the adj(S) column is taken as u3 (error <= (s3/s2)^2 =
 #: 1e-12, far below the noise that made F rank 3; an exact F has s3/s2 ~ 1e-16).
@@ -181,11 +181,16 @@ def svd_refine(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return U[..., :, 2], s
 
 
+def needs_exact_u3(xp: Backend, dec: Decomposition, skip: Any) -> Any:
+    """Where the adj(S) column is not yet the exact u3 (see :func:`exact_u3`)."""
+    return ((dec.r2 > FAST_RANK2 ** 2) | dec.suspect) & xp.logical_not(skip)
+
+
 def exact_u3(xp: Backend, A: tuple, dec: Decomposition, skip: Any) -> Decomposition:
     """``dec`` with the exact u3 where the adj(S) column is not (rank-3 F: power steps or
     LAPACK; ill-conditioned F: LAPACK, which also decides rank 1), and lam3, rank1 updated.
     Items where ``skip`` is set (``||f3|| = 0``) are left as they are."""
-    need = ((dec.r2 > FAST_RANK2 ** 2) | dec.suspect) & xp.logical_not(skip)
+    need = needs_exact_u3(xp, dec, skip)
     if not xp.array:
         if not need:
             return dec

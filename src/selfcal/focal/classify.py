@@ -16,8 +16,9 @@ import numpy as np
 from ._backend import Backend
 from ._svd import Decomposition, plane_pairs, select
 from .bougnoux import bougnoux_closed_form
-from .conditioning import prepare, rank_residual, singular_values
+from .conditioning import prepare_exact, rank_residual, singular_values
 from .newsam import (
+    Factors,
     degeneracy_factors,
     solve_shared_quadratic,
     translation_score,
@@ -27,8 +28,9 @@ from .outcomes import Outcome
 from .sturm import sturm_closed_form
 from .thresholds import RESCALE_FACTOR, TRANSLATION_THRESHOLD
 
-__all__ = ["TWO_FOCAL_METHODS", "SHARED_METHODS", "Request", "SharedValues", "TwoFocalValues",
-           "evaluate"]
+__all__ = ["NEWSAM_SCORES", "SHARED_METHODS", "STURM_SCORES", "TWO_FOCAL_METHODS", "Request",
+           "SharedValues", "TwoFocalValues", "evaluate", "shared_newsam_core",
+           "shared_sturm_core", "two_focal_core"]
 
 TWO_FOCAL_METHODS = ("newsam", "bougnoux")
 SHARED_METHODS = ("newsam", "sturm")
@@ -157,11 +159,13 @@ def _pure_translation(xp: Backend, A: tuple, dec: Decomposition, idx: Any) -> An
     return pure
 
 
-def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
-               method: str, threshold: float) -> TwoFocalValues:
-    A, dec, flat, _ = prepare(xp, F9, p1x, p1y, p2x, p2y, s)
+def two_focal_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: Any,
+                   newsam: bool, threshold: float) -> tuple[Any, tuple]:
+    """The arithmetic of the two-focal methods on a conditioned F: ``(fix, values)`` with
+    ``values`` the first twelve fields of :class:`TwoFocalValues` (code OK or IMAG_*) and
+    ``fix`` where a degenerate configuration may apply (classified by :func:`_two_focal`)."""
     fac = degeneracy_factors(xp, A, dec)
-    if method == "newsam":
+    if newsam:
         f1sq, f2sq = two_focal_closed_form(xp, A, dec, fac)
     else:
         f1sq, f2sq = bougnoux_closed_form(xp, A, dec)
@@ -169,70 +173,105 @@ def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: 
     ok1 = (f1sq > 0.0) & (f1sq < np.inf)
     ok2 = (f2sq > 0.0) & (f2sq < np.inf)
     code = w(ok1, w(ok2, OK, IMAG_2), w(ok2, IMAG_1, IMAG_12))
-    deg_i = fac.class_i < threshold
-    deg_ii = fac.class_ii < threshold
-
-    def degenerate(idx: Any) -> Any:
-        di, dii = _take(deg_i, idx), _take(deg_ii, idx)
-        pure = _pure_translation(xp, A, dec, idx)
-        return _special_code(xp, _take(F9, idx), _take(flat, idx), _take(dec.rank1, idx), w(
-            pure, TRANSLATION, w(di & dii, BOTH, w(di, CLASS_I, w(
-                dii, CLASS_II, _take(code, idx))))))
-
-    near_i = fac.class_i < 4.0 * threshold  # a noisy pure translation may sit above it
-    code = _fix(xp, near_i | deg_ii | dec.rank1 | flat, code, degenerate)
+    # class (i) up to 4x the threshold: a noisy pure translation may sit above it
+    fix = (fac.class_i < 4.0 * threshold) | (fac.class_ii < threshold) | dec.rank1 | flat
     ss = s * s
     D28, D29 = abs(fac.D28), abs(fac.D29)
     g = f1sq * f2sq  # (estimate / scale)^4: re-solved where far from 1 (batching.solve)
-    return TwoFocalValues(
-        code=code, f1=s * xp.sqrt(f1sq), f2=s * xp.sqrt(f2sq), f1_squared=f1sq * ss,
-        f2_squared=f2sq * ss, class_i=fac.class_i, class_ii=fac.class_ii, factor_28=D28,
-        factor_29=D29, det_C=D28 * D29, residual=rank_residual(xp, dec, fac.T),
-        far=(g > _FAR4) | (g < 1.0 / _FAR4),
-        singular_values=None if xp.array else singular_values(xp, dec, fac.T))
+    return fix, (code, s * xp.sqrt(f1sq), s * xp.sqrt(f2sq), f1sq * ss, f2sq * ss,
+                 fac.class_i, fac.class_ii, D28, D29, D28 * D29,
+                 rank_residual(xp, dec, fac.T), (g > _FAR4) | (g < 1.0 / _FAR4))
+
+
+def _shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Factors, s: Any,
+                 fsq: Any, valid: Any, score: Any, degenerate: Any, ambiguous: Any,
+                 residual: Any) -> tuple[Any, Any, tuple]:
+    """What both shared-focal methods share: ``(fix, pure, values)``, ``values`` the first
+    nine fields of :class:`SharedValues`."""
+    translation = translation_score(xp, A, _rho(xp, fsq, valid))
+    pure = translation < TRANSLATION_THRESHOLD
+    fix = degenerate | ambiguous | pure | dec.rank1 | flat
+    return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * xp.sqrt(fsq), fsq * s * s, score,
+                       translation, fac.class_i, fac.class_ii, residual,
+                       (fsq > _FAR2) | (fsq < 1.0 / _FAR2))
+
+
+def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: Any,
+                       threshold: float) -> tuple:
+    """The arithmetic of (39): ``(fix, pure, degenerate, ambiguous, values, extra)``,
+    ``extra`` the scores of :data:`NEWSAM_SCORES`."""
+    fac = degeneracy_factors(xp, A, dec)
+    pairs = plane_pairs(xp, A, dec)
+    T = pairs.T
+    sol = solve_shared_quadratic(xp, pairs)
+    big = xp.maximum(xp.maximum(abs(sol.a), abs(sol.b)), abs(sol.c))
+    score = xp.div(xp.where(xp.isfinite(sol.mu), sol.derivative, big), T)
+    degenerate = xp.logical_not(score >= threshold)
+    ambiguous = degenerate & False  # (39) picks one root: never ambiguous
+    fix, pure, values = _shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),
+                                     sol.valid, score, degenerate, ambiguous, sol.residual)
+    return fix, pure, degenerate, ambiguous, values, (
+        sol.mu, sol.mu_lo, sol.mu_hi, xp.div(sol.a, T), xp.div(sol.b, T), xp.div(sol.c, T),
+        sol.linear)
+
+
+def shared_sturm_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: Any,
+                      threshold: float) -> tuple:
+    """As :func:`shared_newsam_core` for Sturm's equations (``extra``:
+    :data:`STURM_SCORES`)."""
+    fac = degeneracy_factors(xp, A, dec)
+    st = sturm_closed_form(xp, plane_pairs(xp, A, dec), threshold)
+    fix, pure, values = _shared_tail(xp, A, dec, flat, fac, s, st.fsq, st.valid, st.score,
+                                     st.degenerate, st.ambiguous, st.residual)
+    return fix, pure, st.degenerate, st.ambiguous, values, (st.linear_score,
+                                                            st.quadratic_score)
+
+
+#: The method-specific scores of the shared-focal cores, in order.
+NEWSAM_SCORES = ("mu", "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear")
+STURM_SCORES = ("linear_score", "quadratic_score")
+
+
+def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
+               request: Request) -> TwoFocalValues:
+    A, dec, flat, _ = prepare_exact(xp, F9, p1x, p1y, p2x, p2y, s)
+    threshold = request.threshold
+    fix, values = two_focal_core(xp, A, dec, flat, s, request.method == "newsam", threshold)
+    w = xp.where
+    class_i, class_ii = values[5], values[6]
+
+    def degenerate(idx: Any) -> Any:
+        di = _take(class_i, idx) < threshold
+        dii = _take(class_ii, idx) < threshold
+        pure = _pure_translation(xp, A, dec, idx)
+        return _special_code(xp, _take(F9, idx), _take(flat, idx), _take(dec.rank1, idx), w(
+            pure, TRANSLATION, w(di & dii, BOTH, w(di, CLASS_I, w(
+                dii, CLASS_II, _take(values[0], idx))))))
+
+    code = _fix(xp, fix, values[0], degenerate)
+    return TwoFocalValues(code, *values[1:], singular_values=None if xp.array else
+                          singular_values(xp, dec, dec.trS - dec.lam3))
 
 
 def _shared(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
-            method: str, threshold: float) -> SharedValues:
-    A, dec, flat, _ = prepare(xp, F9, p1x, p1y, p2x, p2y, s)
-    fac = degeneracy_factors(xp, A, dec)
-    pairs = plane_pairs(xp, A, dec)
+            request: Request) -> SharedValues:
+    A, dec, flat, _ = prepare_exact(xp, F9, p1x, p1y, p2x, p2y, s)
+    newsam = request.method == "newsam"
+    core = shared_newsam_core if newsam else shared_sturm_core
+    fix, pure, degenerate, ambiguous, values, extra = core(xp, A, dec, flat, s,
+                                                           request.threshold)
     w = xp.where
-    T = pairs.T
-    extra: dict[str, Any]
-    if method == "newsam":
-        sol = solve_shared_quadratic(xp, pairs)
-        big = xp.maximum(xp.maximum(abs(sol.a), abs(sol.b)), abs(sol.c))
-        score = xp.div(w(xp.isfinite(sol.mu), sol.derivative, big), T)
-        fsq = xp.div(1.0, 1.0 + sol.mu)
-        degenerate = xp.logical_not(score >= threshold)
-        ambiguous: Any = False
-        valid = sol.valid
-        residual = sol.residual
-        extra = dict(mu=sol.mu, mu_lo=sol.mu_lo, mu_hi=sol.mu_hi, quad_a=xp.div(sol.a, T),
-                     quad_b=xp.div(sol.b, T), quad_c=xp.div(sol.c, T), linear=sol.linear)
-    else:
-        st = sturm_closed_form(xp, pairs, threshold)
-        score, fsq, degenerate, ambiguous = st.score, st.fsq, st.degenerate, st.ambiguous
-        valid = st.valid
-        residual = st.residual
-        extra = dict(linear_score=st.linear_score, quadratic_score=st.quadratic_score)
-    code = w(valid, OK, S_IMAGINARY)
-    translation = translation_score(xp, A, _rho(xp, fsq, valid))
-    pure = translation < TRANSLATION_THRESHOLD
 
     def special(idx: Any) -> Any:
         return _special_code(xp, _take(F9, idx), _take(flat, idx), _take(dec.rank1, idx), w(
             _take(pure, idx), S_TRANSLATION, w(_take(degenerate, idx), S_DEGENERATE,
                                                w(_take(ambiguous, idx), S_AMBIGUOUS,
-                                                 _take(code, idx)))))
+                                                 _take(values[0], idx)))))
 
-    code = _fix(xp, degenerate | ambiguous | pure | dec.rank1 | flat, code, special)
-    return SharedValues(
-        code=code, f=s * xp.sqrt(fsq), f_squared=fsq * s * s, shared_score=score,
-        translation=translation, class_i=fac.class_i, class_ii=fac.class_ii,
-        residual=residual, far=(fsq > _FAR2) | (fsq < 1.0 / _FAR2),
-        singular_values=None if xp.array else singular_values(xp, dec, fac.T), **extra)
+    code = _fix(xp, fix, values[0], special)
+    return SharedValues(code, *values[1:], singular_values=None if xp.array else
+                        singular_values(xp, dec, dec.trS - dec.lam3),
+                        **dict(zip(NEWSAM_SCORES if newsam else STURM_SCORES, extra)))
 
 
 def evaluate(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
@@ -240,5 +279,6 @@ def evaluate(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: An
     """Estimates, scores and outcome codes of unit-scaled F entries ``F9`` (nine values, a
     chunk's rows or floats), principal points ``(p1x, p1y)``, ``(p2x, p2y)`` and scale ``s``
     (pixels), for ``request``. Call inside ``np.errstate(all="ignore")`` for arrays."""
-    kernel = _shared if request.shared_focal else _two_focal
-    return kernel(xp, F9, p1x, p1y, p2x, p2y, s, request.method, request.threshold)
+    if request.shared_focal:
+        return _shared(xp, F9, p1x, p1y, p2x, p2y, s, request)
+    return _two_focal(xp, F9, p1x, p1y, p2x, p2y, s, request)

@@ -17,7 +17,7 @@ import numpy as np
 from . import _svd
 from ._backend import NUMPY, SCALAR, Backend
 
-__all__ = ["Conditioned", "condition", "prepare", "prepare_array", "rank_residual",
+__all__ = ["Conditioned", "condition", "prepare", "prepare_array", "prepare_exact", "rank_residual",
            "singular_values"]
 
 
@@ -61,24 +61,32 @@ def condition(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: A
 
 def prepare(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any
             ) -> Conditioned:
-    """Conditioned entries and their decomposition with the exact u3."""
-    A, k2 = condition(xp, tuple(F9), p1x, p1y, p2x, p2y, s)
+    """Conditioned entries and their decomposition; u3 is the adj(S) column, exact where
+    :func:`selfcal.focal._svd.needs_exact_u3` is False (else see :func:`prepare_exact`)."""
+    A, k2 = condition(xp, (F9[0], F9[1], F9[2], F9[3], F9[4], F9[5], F9[6], F9[7], F9[8]),
+                      p1x, p1y, p2x, p2y, s)
     flat = xp.logical_not(k2 > 0.0)
-    dec = _svd.decompose(xp, A)
-    return Conditioned(A, _svd.exact_u3(xp, A, dec, flat), flat, k2)
+    return Conditioned(A, _svd.decompose(xp, A), flat, k2)
+
+
+def prepare_exact(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any
+                  ) -> Conditioned:
+    """:func:`prepare` with the exact u3 everywhere (power steps or LAPACK where needed)."""
+    c = prepare(xp, F9, p1x, p1y, p2x, p2y, s)
+    return c._replace(dec=_svd.exact_u3(xp, c.A, c.dec, c.flat))
 
 
 def prepare_array(F: np.ndarray) -> tuple[Backend, Conditioned]:
-    """:func:`prepare` for a plain ``(3, 3)`` or ``(N, 3, 3)`` array of F's in centred
+    """:func:`prepare_exact` for a plain ``(3, 3)`` or ``(N, 3, 3)`` array of F's in centred
     coordinates (principal points at the origin, any pixel unit; no validation): the back
     end (floats for one F) and the conditioned F. For the kernels' array entry points."""
     F = np.asarray(F, dtype=np.float64)
     if F.shape == (3, 3):
-        return SCALAR, prepare(SCALAR, F.ravel().tolist(), 0.0, 0.0, 0.0, 0.0, 1.0)
+        return SCALAR, prepare_exact(SCALAR, F.ravel().tolist(), 0.0, 0.0, 0.0, 0.0, 1.0)
     if F.ndim != 3 or F.shape[1:] != (3, 3):
         raise ValueError(f"expected an array of shape (3, 3) or (N, 3, 3), got {F.shape}")
     F9 = np.ascontiguousarray(F.reshape(-1, 9).T)
-    return NUMPY, prepare(NUMPY, F9, 0.0, 0.0, 0.0, 0.0, 1.0)
+    return NUMPY, prepare_exact(NUMPY, F9, 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
 def rank_residual(xp: Backend, dec: _svd.Decomposition, T: Any) -> Any:
