@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from . import fast
 from ._backend import NUMPY, SCALAR
 from .classify import OK, Request, SharedValues, TwoFocalValues, evaluate
 from .inputs import FocalInputs, check_chunk
@@ -55,6 +56,24 @@ def _dtype(name: str, x: Any) -> Any:
 
 def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
                   ) -> Values:
+    """The kernel record of a batch: compiled when :func:`selfcal.focal.fast.enabled`, the
+    items it leaves (and everything otherwise) on numpy."""
+    if not fast.enabled(F.shape[0]):
+        return _solve_numpy(F, p1, p2, s, request)
+    fields, rest = fast.solve_compiled(F, p1, p2, s, request)
+    if rest.size:
+        v = _solve_numpy(F[rest], p1 if p1.ndim == 1 else p1[rest],
+                         p2 if p2.ndim == 1 else p2[rest], s if np.ndim(s) == 0 else s[rest],
+                         request)
+        for k, a in fields.items():
+            a[rest] = getattr(v, k)
+    fields["scale"] = np.broadcast_to(np.asarray(s, dtype=np.float64), (F.shape[0],)).copy()
+    kind = SharedValues if request.shared_focal else TwoFocalValues
+    return kind(**fields)
+
+
+def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
+                 ) -> Values:
     n = F.shape[0]
     Fv = F.reshape(n, 9)
     cols = _columns(p1) + _columns(p2)

@@ -128,7 +128,7 @@ def _special_code(xp: Backend, F9: Any, flat: Any, rank1: Any, deg: Any) -> Any:
     return w(flat, w(zero, ZERO, BOTH), w(rank1, RANK1, deg))
 
 
-def _rho(xp: Backend, fsq: Any, valid: Any) -> Any:
+def rho(xp: Backend, fsq: Any, valid: Any) -> Any:
     """The estimated focal length in conditioned units, clamped to [1/3, 3] (1 if none).
 
     A pure translation keeps R = I's pattern at every scale, but a rotation's signature (the
@@ -141,7 +141,7 @@ def _rho(xp: Backend, fsq: Any, valid: Any) -> Any:
 
 def _pure_translation_at_estimate(xp: Backend, A: tuple, dec: Decomposition) -> Any:
     sol = solve_shared_quadratic(xp, plane_pairs(xp, A, dec))
-    return translation_score(xp, A, _rho(xp, xp.div(1.0, 1.0 + sol.mu), sol.valid)
+    return translation_score(xp, A, rho(xp, xp.div(1.0, 1.0 + sol.mu), sol.valid)
                              ) < TRANSLATION_THRESHOLD
 
 
@@ -183,12 +183,12 @@ def two_focal_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: Any,
                  rank_residual(xp, dec, fac.T), (g > _FAR4) | (g < 1.0 / _FAR4))
 
 
-def _shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Factors, s: Any,
+def shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Factors, s: Any,
                  fsq: Any, valid: Any, score: Any, degenerate: Any, ambiguous: Any,
                  residual: Any) -> tuple[Any, Any, tuple]:
     """What both shared-focal methods share: ``(fix, pure, values)``, ``values`` the first
     nine fields of :class:`SharedValues`."""
-    translation = translation_score(xp, A, _rho(xp, fsq, valid))
+    translation = translation_score(xp, A, rho(xp, fsq, valid))
     pure = translation < TRANSLATION_THRESHOLD
     fix = degenerate | ambiguous | pure | dec.rank1 | flat
     return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * xp.sqrt(fsq), fsq * s * s, score,
@@ -208,7 +208,7 @@ def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: 
     score = xp.div(xp.where(xp.isfinite(sol.mu), sol.derivative, big), T)
     degenerate = xp.logical_not(score >= threshold)
     ambiguous = degenerate & False  # (39) picks one root: never ambiguous
-    fix, pure, values = _shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),
+    fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),
                                      sol.valid, score, degenerate, ambiguous, sol.residual)
     return fix, pure, degenerate, ambiguous, values, (
         sol.mu, sol.mu_lo, sol.mu_hi, xp.div(sol.a, T), xp.div(sol.b, T), xp.div(sol.c, T),
@@ -221,7 +221,7 @@ def shared_sturm_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: A
     :data:`STURM_SCORES`)."""
     fac = degeneracy_factors(xp, A, dec)
     st = sturm_closed_form(xp, plane_pairs(xp, A, dec), threshold)
-    fix, pure, values = _shared_tail(xp, A, dec, flat, fac, s, st.fsq, st.valid, st.score,
+    fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, st.fsq, st.valid, st.score,
                                      st.degenerate, st.ambiguous, st.residual)
     return fix, pure, st.degenerate, st.ambiguous, values, (st.linear_score,
                                                             st.quadratic_score)

@@ -14,7 +14,8 @@ import numpy as np
 from ..errors import InputError
 from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, require_finite
 
-__all__ = ["FocalInputs", "check_chunk", "threshold_value", "validate_inputs"]
+__all__ = ["FocalInputs", "check_chunk", "clearly_rank3", "raise_rank3", "threshold_value",
+           "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
 
@@ -47,16 +48,6 @@ def _rank3_error(where: str = "") -> InputError:
                       f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
 
 
-def _det_and_norm2(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a31: Any,
-                   a32: Any, a33: Any) -> tuple[Any, Any]:
-    """``det F`` by cofactors and ``||F||_F^2`` (floats or arrays)."""
-    det = (a11 * (a22 * a33 - a23 * a32) + a12 * (a23 * a31 - a21 * a33)
-           + a13 * (a21 * a32 - a22 * a31))
-    n2 = (a11 * a11 + a12 * a12 + a13 * a13 + a21 * a21 + a22 * a22 + a23 * a23
-          + a31 * a31 + a32 * a32 + a33 * a33)
-    return det, n2
-
-
 def check_chunk(F9: np.ndarray, F: np.ndarray) -> None:
     """Validate and unit-scale a chunk ``F9`` (9, m) of the stack ``F`` in place: finite
     entries, divided by each matrix's largest magnitude (the kernels square entries; F is
@@ -67,10 +58,25 @@ def check_chunk(F9: np.ndarray, F: np.ndarray) -> None:
     if not np.isfinite(top).all():
         require_finite(F, "F")
     np.divide(F9, np.where(top > 0.0, top, 1.0), out=F9)
-    det, n2 = _det_and_norm2(*F9)
-    if np.any(det * det > _RANK3_LIMIT2 * (n2 * n2 * n2)):
-        bad = np.flatnonzero(rank_two_violation(F) > NOT_RANK_TWO)
-        raise _rank3_error(f" at indices {bad[:10].tolist()}")
+    if np.any(clearly_rank3(*F9)):
+        raise_rank3(F)
+
+
+def clearly_rank3(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a31: Any,
+                  a32: Any, a33: Any) -> Any:
+    """``|det F| / ||F||_F^3 > NOT_RANK_TWO`` from a cofactor determinant (floats or
+    arrays; F unit-scaled so that nothing overflows)."""
+    det = (a11 * (a22 * a33 - a23 * a32) + a12 * (a23 * a31 - a21 * a33)
+           + a13 * (a21 * a32 - a22 * a31))
+    n2 = (a11 * a11 + a12 * a12 + a13 * a13 + a21 * a21 + a22 * a22 + a23 * a23
+          + a31 * a31 + a32 * a32 + a33 * a33)
+    return det * det > _RANK3_LIMIT2 * (n2 * n2 * n2)
+
+
+def raise_rank3(F: np.ndarray) -> None:
+    """Raise the InputError naming the items of the stack ``F`` that are clearly rank 3."""
+    bad = np.flatnonzero(rank_two_violation(F) > NOT_RANK_TWO)
+    raise _rank3_error(f" at indices {bad[:10].tolist()}")
 
 
 def _single_F(F: np.ndarray) -> list[float]:
@@ -80,8 +86,7 @@ def _single_F(F: np.ndarray) -> list[float]:
     top = max(map(abs, F9))
     if top > 0.0:
         F9 = [x / top for x in F9]
-    det, n2 = _det_and_norm2(*F9)
-    if det * det > _RANK3_LIMIT2 * (n2 * n2 * n2):
+    if clearly_rank3(*F9):
         raise _rank3_error()
     return F9
 

@@ -192,7 +192,7 @@ def shared_quadratic(pp: PlanePairs) -> tuple[Any, Any, Any]:
     return a, b, c
 
 
-def _kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
+def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
     """Relative residual of the off-diagonal entries of (36) at ``mu``.
 
     With ``X = F W F^T W``, ``W = I + mu i3 i3^T``, (36) says ``u_i^T X u_j = lambda delta_ij``
@@ -221,7 +221,7 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     * A root is admissible when it is real, finite and ``mu > -1`` (``f^2 = 1 / (1 + mu) > 0``).
       The paper observes ``mu1 < -1 < mu2``, i.e. exactly one admissible root. If both are
       admissible, the one with the smaller off-diagonal residual of (36) is taken
-      (:func:`_kruppa_residual`); if none is, the real root with the smaller residual is
+      (:func:`kruppa_residual`); if none is, the real root with the smaller residual is
       reported (raw ``f^2 <= 0``).
 
     Returns ``mu`` (chosen), ``valid`` (admissible), ``mu_lo <= mu_hi`` (all real roots,
@@ -243,8 +243,8 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     fin_b = xp.isfinite(mu_b)
     ok_a = fin_a & (mu_a > -1.0)
     ok_b = fin_b & (mu_b > -1.0)
-    res_a = _kruppa_residual(xp, pp, mu_a)
-    res_b = _kruppa_residual(xp, pp, mu_b)
+    res_a = kruppa_residual(xp, pp, mu_a)
+    res_b = kruppa_residual(xp, pp, mu_b)
     better_b = res_b < res_a
     # admissible first; among equals, the smaller residual; a NaN root never wins
     pick_b = xp.where(ok_a == ok_b, fin_b & (better_b | xp.logical_not(fin_a)), ok_b)
