@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Diagnostics, FocalResult
-from .classify import RANK1, Request, SharedValues, TwoFocalValues
+from .classify import OK, RANK1, Request, SharedValues, TwoFocalValues
 from .outcomes import CONFIGURATION, MESSAGE, OUTCOMES, STATUS, Outcome
 
 __all__ = ["build_result"]
@@ -59,9 +59,16 @@ def _filled(table: np.ndarray, n: int, idx: np.ndarray, codes: np.ndarray) -> np
     """``table[code]`` for a batch of ``n`` that is OK except at ``idx`` (fill, then fix: 2x
     faster than indexing an object table everywhere)."""
     out = np.empty(n, dtype=object)
-    out[:] = table[O.OK]
+    out[:] = table[OK]
     out[idx] = table[codes]
     return out
+
+
+def _scores(v: TwoFocalValues | SharedValues, keys: tuple[str, ...], threshold: float
+            ) -> dict[str, Any]:
+    scores = {k: x for k, x in zip(keys, map(v.__getattribute__, keys)) if x is not None}
+    scores["threshold"] = threshold
+    return scores
 
 
 def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Request,
@@ -69,21 +76,14 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
     """The result of ``request`` for the kernel record ``v`` of ``F`` (batch or single).
 
     Raises InputError for a rank-1 F (no camera pair produces one)."""
-    batch = F.ndim == 3
-    _raise_rank(v.code, batch)
     shared = isinstance(v, SharedValues)
-    scores: dict[str, Any] = {}
-    for k in _SCORES_SHARED if shared else _SCORES_TWO:
-        x = getattr(v, k)
-        if x is not None:
-            scores[k] = x
-    scores["threshold"] = request.threshold
-    names = ("f",) if shared else ("f1", "f2")
-    if batch:
+    scores = _scores(v, _SCORES_SHARED if shared else _SCORES_TWO, request.threshold)
+    if F.ndim == 3:
         code = v.code
-        bad = np.flatnonzero(code != O.OK)
+        _raise_rank(code, True)
+        bad = np.flatnonzero(code != OK)
         est = {}
-        for k in names:
+        for k in ("f",) if shared else ("f1", "f2"):
             x = getattr(v, k)
             x[bad] = np.nan
             est[k] = x
@@ -92,21 +92,26 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
         diag = Diagnostics(message=_filled(MESSAGE, n, bad, sub), residual=v.residual,
                            configuration=_filled(CONFIGURATION, n, bad, sub), scores=scores)
         status = _filled(STATUS, n, bad, sub)
+        if shared:
+            return FocalResult(f1=est["f"], f2=est["f"], f=est["f"], status=status,
+                               diagnostics=diag, F=F, method=request.method)
+        return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
+                           method=request.method)
+    code = int(v.code)
+    _raise_rank(code, False)
+    status, config, msg = OUTCOMES[code]
+    if code == OK:
+        msg = _summary(v, request.method, solver)
     else:
-        code = int(v.code)
-        ok = code == O.OK
-        status, config, msg = OUTCOMES[code]
-        if ok:
-            msg = _summary(v, request.method, solver)
-        else:
-            detail = _detail(code, v, request.threshold)
-            msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
-        est = {k: (float(getattr(v, k)) if ok else None) for k in names}
-        diag = Diagnostics(message=msg, configuration=config,
-                           singular_values=np.array(v.singular_values, dtype=np.float64),
-                           residual=float(v.residual), scores=scores)
+        detail = _detail(code, v, request.threshold)
+        msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
+    diag = Diagnostics(message=msg, configuration=config,
+                       singular_values=np.array(v.singular_values, dtype=np.float64),
+                       residual=float(v.residual), scores=scores)
     if shared:
-        return FocalResult(f1=est["f"], f2=est["f"], f=est["f"], status=status,
-                           diagnostics=diag, F=F, method=request.method)
-    return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
-                       method=request.method)
+        f = float(v.f) if code == OK else None
+        return FocalResult(f1=f, f2=f, f=f, status=status, diagnostics=diag, F=F,
+                           method=request.method)
+    ok = code == OK
+    return FocalResult(f1=float(v.f1) if ok else None, f2=float(v.f2) if ok else None,
+                       status=status, diagnostics=diag, F=F, method=request.method)

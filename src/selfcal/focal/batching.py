@@ -32,13 +32,11 @@ def _estimate_scale(v: Values) -> Any:
 def _solve_single(inputs: FocalInputs, request: Request) -> Values:
     (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
     F9 = inputs.F9
-    v = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, inputs.scale, request)._replace(
-        scale=inputs.scale)
+    v = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, inputs.scale, request)
     if inputs.auto_scale and v.code == OK and v.far:
-        est = _estimate_scale(v)
-        again = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, est, request)
+        again = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, _estimate_scale(v), request)
         if again.code == OK:
-            v = again._replace(scale=est)
+            v = again
     return v
 
 
@@ -88,7 +86,7 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
             v = evaluate(NUMPY, F9, *args, sv if isinstance(sv, float) else sv[sl], request)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))
-                       for k, x in v._asdict().items() if x is not None}
+                       for k, x in v._asdict().items() if x is not None and k != "scale"}
             for k, a in out.items():
                 a[sl] = getattr(v, k)
     out["scale"] = np.broadcast_to(sv, (n,)).copy()

@@ -8,7 +8,6 @@ the classification runs on the flagged items only (:func:`_fix`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -48,8 +47,7 @@ _FAR2 = RESCALE_FACTOR ** 2
 _FAR4 = RESCALE_FACTOR ** 4
 
 
-@dataclass(frozen=True)
-class Request:
+class Request(NamedTuple):
     """What to compute: one shared focal length or two, by which method, at which
     degeneracy threshold."""
 
@@ -249,7 +247,7 @@ def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: 
                 dii, CLASS_II, _take(values[0], idx))))))
 
     code = _fix(xp, fix, values[0], degenerate)
-    return TwoFocalValues(code, *values[1:], singular_values=None if xp.array else
+    return TwoFocalValues(code, *values[1:], scale=s, singular_values=None if xp.array else
                           singular_values(xp, dec, dec.trS - dec.lam3))
 
 
@@ -269,7 +267,7 @@ def _shared(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any
                                                  _take(values[0], idx)))))
 
     code = _fix(xp, fix, values[0], special)
-    return SharedValues(code, *values[1:], singular_values=None if xp.array else
+    return SharedValues(code, *values[1:], scale=s, singular_values=None if xp.array else
                         singular_values(xp, dec, dec.trS - dec.lam3),
                         **dict(zip(NEWSAM_SCORES if newsam else STURM_SCORES, extra)))
 

@@ -73,7 +73,8 @@ def prepare_exact(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, 
                   ) -> Conditioned:
     """:func:`prepare` with the exact u3 everywhere (power steps or LAPACK where needed)."""
     c = prepare(xp, F9, p1x, p1y, p2x, p2y, s)
-    return c._replace(dec=_svd.exact_u3(xp, c.A, c.dec, c.flat))
+    dec = _svd.exact_u3(xp, c.A, c.dec, c.flat)
+    return c if dec is c.dec else c._replace(dec=dec)
 
 
 def prepare_array(F: np.ndarray) -> tuple[Backend, Conditioned]:

@@ -6,8 +6,7 @@ neither copied nor read again)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -20,8 +19,7 @@ __all__ = ["FocalInputs", "check_chunk", "clearly_rank3", "raise_rank3", "thresh
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
 
 
-@dataclass(frozen=True)
-class FocalInputs:
+class FocalInputs(NamedTuple):
     """Validated inputs of one call.
 
     ``F`` the float64 array as given (``(3, 3)`` or ``(N, 3, 3)``; a batch is validated and
@@ -40,6 +38,7 @@ class FocalInputs:
 
     @property
     def batch(self) -> bool:
+        """A stack (N, 3, 3), not one F."""
         return self.F.ndim == 3
 
 
