@@ -1,7 +1,8 @@
 """The driver: one F on Python floats, a batch ``(N, 3, 3)`` elementwise in chunks of
 :data:`CHUNK` matrices (numpy, no Python loop over N), each chunk validated as it is read
-(:func:`selfcal.focal.inputs.check_chunk`); with the default scale, one more pass at the
-estimate where it is far from the scale."""
+(:func:`~selfcal.focal.inputs.unit_chunk`,
+:func:`~selfcal.focal.inputs.clearly_rank3_conditioned`); with the default scale, one more
+pass at the estimate where it is far from the scale."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ import numpy as np
 from . import fast
 from ._backend import NUMPY, SCALAR
 from .classify import OK, Request, SharedValues, TwoFocalValues, evaluate
-from .inputs import FocalInputs, check_chunk
+from .conditioning import prepare
+from .inputs import FocalInputs, clearly_rank3_conditioned, raise_rank3, unit_chunk
 
 __all__ = ["CHUNK", "solve"]
 
@@ -32,9 +34,11 @@ def _estimate_scale(v: Values) -> Any:
 def _solve_single(inputs: FocalInputs, request: Request) -> Values:
     (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
     F9 = inputs.F9
-    v = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, inputs.scale, request)
+    s = inputs.scale
+    v = evaluate(SCALAR, prepare(SCALAR, F9, p1x, p1y, p2x, p2y, s), F9, s, request)
     if inputs.auto_scale and v.code == OK and v.far:
-        again = evaluate(SCALAR, F9, p1x, p1y, p2x, p2y, _estimate_scale(v), request)
+        s = _estimate_scale(v)
+        again = evaluate(SCALAR, prepare(SCALAR, F9, p1x, p1y, p2x, p2y, s), F9, s, request)
         if again.code == OK:
             v = again
     return v
@@ -81,9 +85,13 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
         for start in range(0, n, CHUNK):
             sl = slice(start, min(start + CHUNK, n))
             F9 = np.ascontiguousarray(Fv[sl].T)  # this chunk's own copy, unit-scaled in place
-            check_chunk(F9, F)
+            norm2 = unit_chunk(F9, F)
             args = [c if isinstance(c, float) else c[sl] for c in cols]
-            v = evaluate(NUMPY, F9, *args, sv if isinstance(sv, float) else sv[sl], request)
+            s_sl = sv if isinstance(sv, float) else sv[sl]
+            c = prepare(NUMPY, F9, *args, s_sl)
+            if np.any(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2)):
+                raise_rank3(F)
+            v = evaluate(NUMPY, c, F9, s_sl, request)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))
                        for k, x in v._asdict().items() if x is not None and k != "scale"}

@@ -13,9 +13,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ._backend import Backend
-from ._svd import Decomposition, plane_pairs, select
+from ._svd import Decomposition, exact_u3, plane_pairs, select
 from .bougnoux import bougnoux_closed_form
-from .conditioning import prepare_exact, rank_residual, singular_values
+from .conditioning import Conditioned, rank_residual, singular_values
 from .newsam import (
     Factors,
     degeneracy_factors,
@@ -230,9 +230,10 @@ NEWSAM_SCORES = ("mu", "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear")
 STURM_SCORES = ("linear_score", "quadratic_score")
 
 
-def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
-               request: Request) -> TwoFocalValues:
-    A, dec, flat, _ = prepare_exact(xp, F9, p1x, p1y, p2x, p2y, s)
+def _two_focal(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
+               ) -> TwoFocalValues:
+    A, flat = c.A, c.flat
+    dec = exact_u3(xp, A, c.dec, flat)
     threshold = request.threshold
     fix, values = two_focal_core(xp, A, dec, flat, s, request.method == "newsam", threshold)
     w = xp.where
@@ -251,9 +252,9 @@ def _two_focal(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: 
                           singular_values(xp, dec, dec.trS - dec.lam3))
 
 
-def _shared(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
-            request: Request) -> SharedValues:
-    A, dec, flat, _ = prepare_exact(xp, F9, p1x, p1y, p2x, p2y, s)
+def _shared(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request) -> SharedValues:
+    A, flat = c.A, c.flat
+    dec = exact_u3(xp, A, c.dec, flat)
     newsam = request.method == "newsam"
     core = shared_newsam_core if newsam else shared_sturm_core
     fix, pure, degenerate, ambiguous, values, extra = core(xp, A, dec, flat, s,
@@ -272,11 +273,12 @@ def _shared(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any
                         **dict(zip(NEWSAM_SCORES if newsam else STURM_SCORES, extra)))
 
 
-def evaluate(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: Any,
-             request: Request) -> TwoFocalValues | SharedValues:
-    """Estimates, scores and outcome codes of unit-scaled F entries ``F9`` (nine values, a
-    chunk's rows or floats), principal points ``(p1x, p1y)``, ``(p2x, p2y)`` and scale ``s``
-    (pixels), for ``request``. Call inside ``np.errstate(all="ignore")`` for arrays."""
+def evaluate(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
+             ) -> TwoFocalValues | SharedValues:
+    """Estimates, scores and outcome codes for ``request`` of the conditioned F ``c``
+    (:func:`selfcal.focal.conditioning.prepare` of the unit-scaled entries ``F9``, a chunk's
+    rows or floats, at the scale ``s`` in pixels). Call inside ``np.errstate(all="ignore")``
+    for arrays."""
     if request.shared_focal:
-        return _shared(xp, F9, p1x, p1y, p2x, p2y, s, request)
-    return _two_focal(xp, F9, p1x, p1y, p2x, p2y, s, request)
+        return _shared(xp, c, F9, s, request)
+    return _two_focal(xp, c, F9, s, request)

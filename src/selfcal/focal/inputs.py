@@ -1,7 +1,7 @@
 """Validation of the focal entry points' inputs: one F on plain Python floats (no numpy
 machinery on a batch of one), a batch by chunks inside the driver (finiteness, the
-unit scaling and the rank-3 check share the chunk the kernels read anyway, so the stack is
-neither copied nor read again)."""
+unit scaling share the chunk the kernels read anyway, and the rank-3 check uses the
+cofactors the decomposition computes, so the stack is neither copied nor read again)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, require_finite
+from ._svd import Decomposition
 
-__all__ = ["FocalInputs", "check_chunk", "clearly_rank3", "raise_rank3", "threshold_value",
-           "validate_inputs"]
+__all__ = ["FocalInputs", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
+           "threshold_value", "unit_chunk", "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
 
@@ -47,18 +48,29 @@ def _rank3_error(where: str = "") -> InputError:
                       f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
 
 
-def check_chunk(F9: np.ndarray, F: np.ndarray) -> None:
-    """Validate and unit-scale a chunk ``F9`` (9, m) of the stack ``F`` in place: finite
-    entries, divided by each matrix's largest magnitude (the kernels square entries; F is
-    defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow), and not
-    clearly rank 3 (``|det F| / ||F||^3 <= NOT_RANK_TWO``, from a cofactor determinant).
-    Raises InputError naming the items of ``F`` at fault."""
+def unit_chunk(F9: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Check a chunk ``F9`` (9, m) of the stack ``F`` finite and divide each matrix by its
+    largest magnitude in place (the kernels square entries; F is defined up to scale, so
+    1e-200 F and 1e160 F must not under- or overflow). Returns ``||F9||_F^2`` per matrix,
+    for :func:`clearly_rank3_conditioned`. Raises InputError naming the bad entries."""
     top = np.abs(F9).max(axis=0)  # NaN propagates, inf reaches it
     if not np.isfinite(top).all():
         require_finite(F, "F")
     np.divide(F9, np.where(top > 0.0, top, 1.0), out=F9)
-    if np.any(clearly_rank3(*F9)):
-        raise_rank3(F)
+    return np.einsum("ij,ij->j", F9, F9)
+
+
+def clearly_rank3_conditioned(dec: Decomposition, k2: Any, s: Any, norm2: Any) -> Any:
+    """:func:`clearly_rank3` of unit-scaled matrices from their conditioned decomposition,
+    without another pass over the entries: ``det S = det(F_s)^2`` from the cofactors of
+    ``S = F_s F_s^T`` the kernel has (``S11 A11 + S12 A12 + S13 A13``), and
+    ``det F = det(F_s) k^3 / s^4`` (``F_s = D T2^T F T1 D / k``, ``det D = s^2``,
+    ``det T = 1``). ``norm2`` is ``||F||_F^2`` of the unit-scaled F."""
+    A11, _, _, A12, A13, _ = dec.adj
+    det_s = dec.S11 * A11 + dec.S12 * A12 + dec.S13 * A13
+    s4 = s * s
+    s4 *= s4
+    return det_s * (k2 * k2 * k2) > _RANK3_LIMIT2 * (norm2 * norm2 * norm2) * (s4 * s4)
 
 
 def clearly_rank3(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a31: Any,
