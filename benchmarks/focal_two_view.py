@@ -20,8 +20,11 @@ Tables:
 * ``degeneracy_shared``: the shared-focal quadratic on verging heads with 0..16 deg of
   vergence asymmetry (symmetric vergence is degenerate), 1 px noise.
 * ``mu_roots``: how often the roots of (39) satisfy mu1 < -1 < mu2 (the paper's observation).
-* ``throughput``: solves per second, batch (one call on N matrices) and per call; every
-  path is single-threaded (elementwise numpy), i.e. one core. Best of 3 runs.
+* ``throughput``: solves per CPU second, side by side with PoseLib's per-call rate measured
+  in the same run (``x_poselib``): batched (one call on N = 1e5 and 1e6 matrices, end to end
+  with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled; and
+  one F per call (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
+  core. Best of 3 runs.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import argparse
 import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +42,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import selfcal  # noqa: E402
 from _harness import report  # noqa: E402
+from selfcal.focal import fast  # noqa: E402
 from selfcal.fundamental import estimate_fundamental, fundamental_8pt  # noqa: E402
 from selfcal.geometry import hat, intrinsics  # noqa: E402
 from selfcal.simulation import (  # noqa: E402
@@ -204,7 +209,7 @@ def degeneracy_shared(trials: int, rng: np.random.Generator) -> list[dict]:
     return rows
 
 
-def random_F(n: int, rng: np.random.Generator, shared: bool = False
+def random_F(n: int, rng: np.random.Generator, *, shared_focal: bool = False
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -215,7 +220,7 @@ def random_F(n: int, rng: np.random.Generator, shared: bool = False
                  -1).reshape(n, 3, 3)
     t = rng.normal(size=(n, 3))
     f1 = rng.uniform(300, 3000, n)
-    f2 = f1 if shared else rng.uniform(300, 3000, n)
+    f2 = f1 if shared_focal else rng.uniform(300, 3000, n)
 
     def K(f):
         k = np.zeros((n, 3, 3))
@@ -228,7 +233,7 @@ def random_F(n: int, rng: np.random.Generator, shared: bool = False
 
 
 def mu_roots(n: int, rng: np.random.Generator) -> list[dict]:
-    F, f, _ = random_F(n, rng, shared=True)
+    F, f, _ = random_F(n, rng, shared_focal=True)
     r = selfcal.shared_focal_from_fundamental(F, PP)
     d = r.diagnostics
     quad = ~d["linear"] & (r.status != selfcal.Status.DEGENERATE)
@@ -239,47 +244,81 @@ def mu_roots(n: int, rng: np.random.Generator) -> list[dict]:
              "recovered_exactly": int(np.sum(np.abs(r.f[quad] / f[quad] - 1) < 1e-9))}]
 
 
-def _best_rate(fn: Any, n: int, repeats: int = 3) -> tuple[float, float]:
-    """Best of ``repeats``: solves per wall-clock second and per CPU second of this process
-    (the latter is what one core delivers when other processes share the machine)."""
+def _best_rate(fn: Any, n: int, repeats: int = 3) -> float:
+    """Solves per CPU second of this process, best of ``repeats`` after one warm-up (CPU
+    time is what one core delivers when other processes share the machine)."""
     fn()
-    wall = cpu = np.inf
+    cpu = np.inf
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
+        c0 = time.process_time()
         fn()
-        wall = min(wall, time.perf_counter() - t0)
         cpu = min(cpu, time.process_time() - c0)
-    return n / wall, n / cpu
+    return n / cpu
 
 
-def throughput(n_batch: int, n_call: int, rng: np.random.Generator) -> list[dict]:
-    F, _, _ = random_F(n_batch, rng)
-    rows = []
-    for label, fn in (
-            ("newsam", lambda: selfcal.focal_lengths_from_fundamental(F, PP, PP, "newsam")),
-            ("bougnoux", lambda: selfcal.focal_lengths_from_fundamental(F, PP, PP, "bougnoux")),
-            ("shared-newsam", lambda: selfcal.shared_focal_from_fundamental(F, PP, "newsam")),
-            ("shared-sturm", lambda: selfcal.shared_focal_from_fundamental(F, PP, "sturm"))):
-        wall, cpu = _best_rate(fn, n_batch)
-        rows.append({"path": "batch", "method": label, "n": n_batch,
-                     "M_solves_per_cpu_s": cpu / 1e6, "M_solves_per_wall_s": wall / 1e6})
+BATCH_CALLS = {
+    "newsam": lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP, "newsam"),
+    "bougnoux": lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP, "bougnoux"),
+    "shared-newsam": lambda G: selfcal.shared_focal_from_fundamental(G, PP, "newsam"),
+    "shared-sturm": lambda G: selfcal.shared_focal_from_fundamental(G, PP, "sturm"),
+}
+
+
+def _poselib_rate(Fc: list[np.ndarray]) -> float:
+    pp = np.array(PP)
+    return _best_rate(lambda: [poselib.focals_from_fundamental(G, pp, pp) for G in Fc],
+                      len(Fc), 3)
+
+
+def _each(call: Any, Fc: list[np.ndarray]) -> list[Any]:
+    return [call(G) for G in Fc]
+
+
+def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) -> list[dict]:
+    """Side by side in one run: PoseLib's per-call rate (measured again before every group
+    of rows, so each ratio compares numbers taken minutes apart at most), ours batched on
+    numpy (``SELFCAL_NUMBA=0``) and compiled (numba, when installed; compilation excluded,
+    it is timed once in ``compile_s``), and ours one F per call."""
+    F, _, _ = random_F(max(sizes), rng)
     Fc = list(F[:n_call])
+    rows = []
 
-    def per_call(call: Any) -> Any:
-        return lambda: [call(G) for G in Fc]
+    def row(path: str, method: str, n: int, rate: float, ref: float, **extra: Any) -> None:
+        rows.append({"path": path, "method": method, "n": n, "M_solves_per_cpu_s": rate / 1e6,
+                     "us_per_solve": 1e6 / rate,
+                     "x_poselib": rate / ref if ref else None, **extra})
 
-    calls = [("newsam", lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP)),
-             ("bougnoux", lambda G: selfcal.focal_lengths_from_fundamental(G, PP, PP,
-                                                                          "bougnoux")),
-             ("shared-newsam", lambda G: selfcal.shared_focal_from_fundamental(G, PP))]
+    ref = _poselib_rate(Fc) if poselib is not None else 0.0
     if poselib is not None:
-        pp = np.array(PP)
-        calls += [("poselib", lambda G: poselib.focals_from_fundamental(G, pp, pp)),
-                  ("poselib-iterative", lambda G: _poselib_focals(G, PP, True))]
-    for label, call in calls:
-        wall, cpu = _best_rate(per_call(call), n_call, 2)
-        rows.append({"path": "per call", "method": label, "n": n_call,
-                     "M_solves_per_cpu_s": cpu / 1e6, "M_solves_per_wall_s": wall / 1e6})
+        row("per call", "poselib", n_call, ref, ref)
+    previous = os.environ.get("SELFCAL_NUMBA")
+    try:
+        for n in sizes:
+            G = F[:n]
+            if poselib is not None:
+                ref = _poselib_rate(Fc)
+            for label, call in BATCH_CALLS.items():
+                os.environ["SELFCAL_NUMBA"] = "0"
+                row("batch numpy", label, n, _best_rate(partial(call, G), n), ref)
+                os.environ["SELFCAL_NUMBA"] = "1"
+                if fast.enabled(n):
+                    t0 = time.perf_counter()
+                    call(G[:fast.MIN_BATCH])
+                    compile_s = time.perf_counter() - t0
+                    row("batch numba", label, n, _best_rate(partial(call, G), n), ref,
+                        compile_s=round(compile_s, 2))
+    finally:
+        if previous is None:
+            os.environ.pop("SELFCAL_NUMBA", None)
+        else:
+            os.environ["SELFCAL_NUMBA"] = previous
+    if poselib is not None:
+        ref = _poselib_rate(Fc)
+    for label, call in BATCH_CALLS.items():
+        row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 2), ref)
+    if poselib is not None:
+        row("per call", "poselib-iterative", n_call,
+            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call, 2), ref)
     return rows
 
 
@@ -294,7 +333,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="run only these tables (accuracy, degeneracy, mu_roots, throughput)")
     args = ap.parse_args(argv)
     trials = args.trials or (40 if args.quick else 300)
-    n_batch, n_call = (200_000, 5_000) if args.quick else (1_000_000, 20_000)
+    sizes, n_call = ((100_000,), 5_000) if args.quick else ((100_000, 1_000_000), 20_000)
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
@@ -308,15 +347,15 @@ def main(argv: list[str] | None = None) -> None:
     if "mu_roots" in want:
         tables["mu_roots"] = mu_roots(10_000, rng)
     if "throughput" in want:
-        tables["throughput"] = throughput(n_batch, n_call, rng)
-    params = {"trials": trials, "seed": args.seed, "n_batch": n_batch, "n_call": n_call,
+        tables["throughput"] = throughput(sizes, n_call, rng)
+    params = {"trials": trials, "seed": args.seed, "batch_sizes": sizes, "n_call": n_call,
               "quick": args.quick, "principal_point": PP, "image": [640, 480],
               "degeneracy_threshold": selfcal.focal.DEGENERACY_THRESHOLD,
               "shared_threshold": selfcal.focal.SHARED_THRESHOLD,
               "seconds": round(time.perf_counter() - t0, 1), "load_average_1min": load}
     report("focal_two_view", tables, params, out=args.out,
            key_fields={"accuracy": ["mode", "F", "noise_px", "method"],
-                       "throughput": ["path", "method"],
+                       "throughput": ["path", "method", "n"],
                        "degeneracy_class_i": ["class_i_score"],
                        "degeneracy_shared": ["asymmetry_deg"]})
 

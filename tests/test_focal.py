@@ -70,7 +70,7 @@ def geometry(R: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
     return {"volume": volume, "perpendicular": perpendicular, "sin1": sin1, "sin2": sin2}
 
 
-def random_configurations(n: int, rng: np.random.Generator, shared: bool = False,
+def random_configurations(n: int, rng: np.random.Generator, *, shared_focal: bool = False,
                           margin: float = GEOMETRY_MARGIN) -> dict[str, np.ndarray]:
     """Exact F of random two-view configurations in pixels, away from every degenerate
     class by their true geometry: uniform rotations, Gaussian baselines, focal lengths in
@@ -85,9 +85,9 @@ def random_configurations(n: int, rng: np.random.Generator, shared: bool = False
         keep = ((g["volume"] > margin) & (g["perpendicular"] > margin)
                 & (g["sin1"] > margin) & (g["sin2"] > margin))
         f1 = rng.uniform(300, 3000, m)
-        f2 = f1 if shared else rng.uniform(300, 3000, m)
+        f2 = f1 if shared_focal else rng.uniform(300, 3000, m)
         pp1 = rng.uniform([400, 300], [880, 660], (m, 2))
-        pp2 = pp1 if shared else rng.uniform([400, 300], [880, 660], (m, 2))
+        pp2 = pp1 if shared_focal else rng.uniform([400, 300], [880, 660], (m, 2))
         F = fundamentals(intrinsics_batch(f1, pp1), intrinsics_batch(f2, pp2), R, t)
         F *= 10.0 ** rng.uniform(-3, 3, (m, 1, 1))
         for k, v in zip(out, (F, f1, f2, pp1, pp2, R, t)):
@@ -193,7 +193,7 @@ def test_exact_recovery_literal_svd_path(rng: np.random.Generator) -> None:
 
 @pytest.mark.parametrize("method", SHARED)
 def test_exact_recovery_shared_focal(method: str, rng: np.random.Generator) -> None:
-    c = random_configurations(N_CONFIGS, rng, shared=True)
+    c = random_configurations(N_CONFIGS, rng, shared_focal=True)
     r = selfcal.shared_focal_from_fundamental(c["F"], c["pp1"], method)
     assert bool(r), np.unique(r.diagnostics.message[~r.ok]).tolist()
     assert np.max(rel(r.f, c["f1"])) < EXACT_REL
@@ -224,7 +224,7 @@ def test_single_calls_match_the_batch(method: str, rng: np.random.Generator) -> 
 
 @pytest.mark.parametrize("method", SHARED)
 def test_single_shared_calls_match_the_batch(method: str, rng: np.random.Generator) -> None:
-    c = random_configurations(100, rng, shared=True)
+    c = random_configurations(100, rng, shared_focal=True)
     batch = selfcal.shared_focal_from_fundamental(c["F"], c["pp1"], method)
     for i in range(100):
         one = selfcal.shared_focal_from_fundamental(c["F"][i], c["pp1"][i], method)
@@ -250,7 +250,7 @@ def test_transpose_swaps_the_cameras(method: str, rng: np.random.Generator) -> N
 
 @pytest.mark.parametrize("shared", [False, True])
 def test_invariance_to_the_scale_and_sign_of_F(shared: bool, rng: np.random.Generator) -> None:
-    c = random_configurations(300, rng, shared=shared)
+    c = random_configurations(300, rng, shared_focal=shared)
     k = 10.0 ** rng.uniform(-8, 8, (300, 1, 1)) * rng.choice([-1, 1], (300, 1, 1))
     for method in SHARED if shared else TWO:
         if shared:
@@ -301,7 +301,7 @@ def test_explicit_scale_does_not_change_the_estimate(rng: np.random.Generator) -
 def test_scores_are_the_geometry_at_the_focal_length(rng: np.random.Generator) -> None:
     """With the conditioning scale at the (shared) focal length F is essential and the scores
     are the documented geometric quantities."""
-    c = random_configurations(300, rng, shared=True, margin=0.0)
+    c = random_configurations(300, rng, shared_focal=True, margin=0.0)
     r = selfcal.focal_lengths_from_fundamental(c["F"], c["pp1"], c["pp1"], scale=c["f1"])
     g = geometry(c["R"], c["t"])
     assert np.allclose(r.diagnostics["class_i"], g["volume"], atol=1e-9)

@@ -22,10 +22,11 @@ UNIT = 1000.0  # centred pixels / UNIT: focal lengths of order 1 for the kernels
 IDENTICAL = 1e-12  # compiled path against numpy path
 
 
-def centred(c: dict[str, np.ndarray], shared: bool = False) -> np.ndarray:
+def centred(c: dict[str, np.ndarray], *, shared_focal: bool = False) -> np.ndarray:
     """The configurations' F with the principal points at the origin, pixels / UNIT."""
-    K1 = intrinsics_batch(c["f1"] / UNIT, np.zeros((len(c["f1"]), 2)))
-    K2 = intrinsics_batch((c["f1"] if shared else c["f2"]) / UNIT, np.zeros((len(c["f1"]), 2)))
+    origin = np.zeros((len(c["f1"]), 2))
+    K1 = intrinsics_batch(c["f1"] / UNIT, origin)
+    K2 = intrinsics_batch((c["f1"] if shared_focal else c["f2"]) / UNIT, origin)
     return fundamentals(K1, K2, c["R"], c["t"])
 
 
@@ -44,8 +45,8 @@ def test_two_focal_kernels_on_plain_arrays(kernel, rng: np.random.Generator) -> 
 
 @pytest.mark.parametrize("kernel", [newsam_shared_focal_squared, sturm_shared_focal_squared])
 def test_shared_kernels_on_plain_arrays(kernel, rng: np.random.Generator) -> None:
-    c = random_configurations(300, rng, shared=True)
-    F = centred(c, shared=True)
+    c = random_configurations(300, rng, shared_focal=True)
+    F = centred(c, shared_focal=True)
     fsq = kernel(F)
     assert fsq.shape == (300,)
     assert np.all(rel(np.sqrt(fsq) * UNIT, c["f1"]) < EXACT_REL)
@@ -108,7 +109,7 @@ def test_batch_rescales_huge_and_tiny_matrices_without_overflow(rng: np.random.G
 def _mixed_batch(rng: np.random.Generator, shared: bool) -> dict[str, np.ndarray]:
     """Generic configurations with degenerate ones and noisy rank-3 F's mixed in, so that
     the compiled path hands items back to the numpy path."""
-    c = random_configurations(3000, rng, shared=shared, margin=0.0)
+    c = random_configurations(3000, rng, shared_focal=shared, margin=0.0)
     F = c["F"].copy()
     top = np.abs(F[:200]).max(axis=(1, 2), keepdims=True)
     F[:200] += top * 10.0 ** rng.uniform(-9, -4, (200, 1, 1)) * rng.normal(size=(200, 3, 3))
