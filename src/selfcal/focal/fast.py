@@ -124,15 +124,22 @@ def _compile() -> dict[str, Any]:
         return status[i] == 0, a
 
     @numba.njit(error_model="numpy")
+    def _conditioned(F: Any, i: int, p1: Any, p2: Any, s: Any, status: Any) -> Any:
+        """``(valid, conditioned F[i])``; not valid: status 1, 2 (see :func:`_entries`) or 3
+        (u3 needs power steps or LAPACK: the numpy path)."""
+        valid, a = _entries(F, i, status)
+        c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
+        if valid and _svd.needs_exact_u3(xp, c.dec, c.flat):
+            status[i] = 3
+            valid = False
+        return valid, c
+
+    @numba.njit(error_model="numpy")
     def two_loop(F: Any, p1: Any, p2: Any, s: Any, newsam_method: bool, threshold: float,
                  out: Any, status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, a = _entries(F, i, status)
+            valid, c = _conditioned(F, i, p1, p2, s, status)
             if not valid:
-                continue
-            c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
-            if _svd.needs_exact_u3(xp, c.dec, c.flat):
-                status[i] = 3
                 continue
             fix, v = two_core(xp, c.A, c.dec, c.flat, s[i], newsam_method, threshold)
             if fix:
@@ -145,12 +152,8 @@ def _compile() -> dict[str, Any]:
     def newsam_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
                     status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, a = _entries(F, i, status)
+            valid, c = _conditioned(F, i, p1, p2, s, status)
             if not valid:
-                continue
-            c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
-            if _svd.needs_exact_u3(xp, c.dec, c.flat):
-                status[i] = 3
                 continue
             fix, _, _, _, v, e = newsam_core(xp, c.A, c.dec, c.flat, s[i], threshold)
             if fix:
@@ -165,12 +168,8 @@ def _compile() -> dict[str, Any]:
     def sturm_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
                    status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, a = _entries(F, i, status)
+            valid, c = _conditioned(F, i, p1, p2, s, status)
             if not valid:
-                continue
-            c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
-            if _svd.needs_exact_u3(xp, c.dec, c.flat):
-                status[i] = 3
                 continue
             fix, _, _, _, v, e = sturm_core(xp, c.A, c.dec, c.flat, s[i], threshold)
             if fix:
