@@ -65,7 +65,7 @@ MA_CASES = [
 ]
 MA_NOISE = 2.0
 #: PoseLib's RANSAC ``max_epipolar_error`` candidates (px), tuned on ``--tune-seed``.
-POSELIB_THRESHOLDS = (0.5, 1.0, 2.0, 3.0, 4.0)
+POSELIB_THRESHOLDS = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 BOOTSTRAP = 2000
 
 
