@@ -13,6 +13,7 @@ environment variable ``SELFCAL_NUMBA=0`` is set.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from typing import Any
@@ -34,8 +35,9 @@ _TWO = len(TwoFocalValues._fields) - 2  # the core's values (without scale, sing
 _SHARED = len(SharedValues._fields) - 2 - len(NEWSAM_SCORES) - len(STURM_SCORES)
 
 
+@functools.cache
 def available() -> bool:
-    """Whether numba can be imported."""
+    """Whether numba can be imported (asked once per process)."""
     try:
         import numba  # noqa: F401
     except ImportError:
