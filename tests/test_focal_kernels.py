@@ -95,6 +95,17 @@ def test_batch_validation_names_the_bad_item(shared: bool, rng: np.random.Genera
         call(F, (640, 480))
 
 
+def test_single_F_validation() -> None:
+    for call in (lambda G: selfcal.focal_lengths_from_fundamental(G, (0, 0), (0, 0)),
+                 lambda G: selfcal.shared_focal_from_fundamental(G, (0, 0))):
+        with pytest.raises(InputError, match="rank 3"):
+            call(np.diag([1.0, 2.0, 3.0]))
+        with pytest.raises(InputError, match="finite"):
+            call([[1.0, 0.0, 0.0], [0.0, np.inf, 0.0], [0.0, 0.0, 0.0]])
+        with pytest.raises(InputError, match="principal"):
+            selfcal.focal_lengths_from_fundamental(np.diag([1.0, 2.0, 0.0]), (0, 0, 1), (0, 0))
+
+
 def test_batch_rescales_huge_and_tiny_matrices_without_overflow(rng: np.random.Generator
                                                                ) -> None:
     c = random_configurations(50, rng)
