@@ -65,7 +65,7 @@ def _compile() -> dict[str, Any]:
                sturm.sturm_closed_form, classify.rho, classify.shared_tail,
                classify.two_focal_core, classify.shared_newsam_core,
                classify.shared_sturm_core, inputs.clearly_rank3):
-        register_jitable(fn)
+        register_jitable(inline="always")(fn)
 
     def div(a: float, b: float) -> float:
         return a / b  # IEEE: +-inf or NaN, as numpy (error_model="numpy")
@@ -92,7 +92,7 @@ def _compile() -> dict[str, Any]:
     def copysign(a: float, b: float) -> float:
         return math.copysign(a, b)
 
-    jit = numba.njit(error_model="numpy")
+    jit = numba.njit(error_model="numpy", inline="always")
     xp = Backend(div=jit(div), sqrt=jit(sqrt), where=jit(where), maximum=jit(maximum),
                  copysign=jit(copysign), isfinite=jit(isfinite),
                  logical_not=jit(logical_not), nan=math.nan, array=False)
@@ -100,53 +100,31 @@ def _compile() -> dict[str, Any]:
     newsam_core = classify.shared_newsam_core
     sturm_core = classify.shared_sturm_core
 
-    @numba.njit(error_model="numpy")
-    def _entries(F: Any, i: int, status: Any) -> Any:
-        """``(valid, F[i] unit-scaled)``; not valid: status 1 (not finite) or 2 (clearly
-        rank 3)."""
-        f = F[i]
-        top = 0.0
-        finite = True
-        for r in range(3):
-            for c in range(3):
-                v = f[r, c]
-                if not math.isfinite(v):
-                    finite = False
-                top = max(top, abs(v))
-        if not finite:
-            status[i] = 1
-            top = 1.0
-        if top == 0.0:
-            top = 1.0
-        a = (f[0, 0] / top, f[0, 1] / top, f[0, 2] / top, f[1, 0] / top, f[1, 1] / top,
-             f[1, 2] / top, f[2, 0] / top, f[2, 1] / top, f[2, 2] / top)
-        if finite and inputs.clearly_rank3(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7],
-                                           a[8]):
-            status[i] = 2
-        return status[i] == 0, a
-
-    @numba.njit(error_model="numpy")
-    def _conditioned(F: Any, i: int, p1: Any, p2: Any, s: Any, status: Any) -> Any:
-        """``(valid, conditioned F[i])``; not valid: status 1, 2 (see :func:`_entries`) or 3
-        (u3 needs power steps or LAPACK: the numpy path)."""
-        valid, a = _entries(F, i, status)
+    @numba.njit(error_model="numpy", inline="always")
+    def _conditioned(F: Any, i: int, p1: Any, p2: Any, s: Any) -> Any:
+        """``(status, conditioned F[i])``: status 0, 1 (not finite), 2 (clearly rank 3) or
+        3 (u3 needs power steps or LAPACK: the numpy path). Branch-free, so the loop body
+        stays one basic block; an invalid item is computed anyway and its values ignored."""
+        a11, a12, a13 = F[i, 0], F[i, 1], F[i, 2]
+        a21, a22, a23 = F[i, 3], F[i, 4], F[i, 5]
+        a31, a32, a33 = F[i, 6], F[i, 7], F[i, 8]
+        top = max(max(max(abs(a11), abs(a12)), max(abs(a13), abs(a21))),
+                  max(max(abs(a22), abs(a23)), max(max(abs(a31), abs(a32)), abs(a33))))
+        finite = (top - top) == 0.0  # False for NaN and inf
+        t = top if top > 0.0 else 1.0
+        a = (a11 / t, a12 / t, a13 / t, a21 / t, a22 / t, a23 / t, a31 / t, a32 / t, a33 / t)
+        rank3 = inputs.clearly_rank3(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
         c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
-        if valid and _svd.needs_exact_u3(xp, c.dec, c.flat):
-            status[i] = 3
-            valid = False
-        return valid, c
+        need = _svd.needs_exact_u3(xp, c.dec, c.flat)
+        return 1 if not finite else (2 if rank3 else (3 if need else 0)), c
 
     @numba.njit(error_model="numpy")
     def two_loop(F: Any, p1: Any, p2: Any, s: Any, newsam_method: bool, threshold: float,
                  out: Any, status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, c = _conditioned(F, i, p1, p2, s, status)
-            if not valid:
-                continue
+            st, c = _conditioned(F, i, p1, p2, s)
             fix, v = two_core(xp, c.A, c.dec, c.flat, s[i], newsam_method, threshold)
-            if fix:
-                status[i] = 3
-                continue
+            status[i] = 3 if (st == 0 and fix) else st
             (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
              out[7, i], out[8, i], out[9, i], out[10, i], out[11, i]) = v
 
@@ -154,13 +132,9 @@ def _compile() -> dict[str, Any]:
     def newsam_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
                     status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, c = _conditioned(F, i, p1, p2, s, status)
-            if not valid:
-                continue
+            st, c = _conditioned(F, i, p1, p2, s)
             fix, _, _, _, v, e = newsam_core(xp, c.A, c.dec, c.flat, s[i], threshold)
-            if fix:
-                status[i] = 3
-                continue
+            status[i] = 3 if (st == 0 and fix) else st
             (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
              out[7, i], out[8, i]) = v
             (out[9, i], out[10, i], out[11, i], out[12, i], out[13, i], out[14, i],
@@ -170,13 +144,9 @@ def _compile() -> dict[str, Any]:
     def sturm_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
                    status: Any) -> None:
         for i in range(F.shape[0]):
-            valid, c = _conditioned(F, i, p1, p2, s, status)
-            if not valid:
-                continue
+            st, c = _conditioned(F, i, p1, p2, s)
             fix, _, _, _, v, e = sturm_core(xp, c.A, c.dec, c.flat, s[i], threshold)
-            if fix:
-                status[i] = 3
-                continue
+            status[i] = 3 if (st == 0 and fix) else st
             (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
              out[7, i], out[8, i]) = v
             out[9, i], out[10, i] = e
@@ -193,21 +163,22 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     Raises InputError as :func:`selfcal.focal.inputs.check_chunk`."""
     loops = _compile()
     n = F.shape[0]
+    rows = F.reshape(n, 9)  # a view for a contiguous stack
     P1 = np.broadcast_to(p1, (n, 2))
     P2 = np.broadcast_to(p2, (n, 2))
     S = np.broadcast_to(np.asarray(s, dtype=np.float64), (n,))
-    status = np.zeros(n, dtype=np.int8)
+    status = np.empty(n, dtype=np.int8)
     t = request.threshold
     if request.shared_focal:
         extra = NEWSAM_SCORES if request.method == "newsam" else STURM_SCORES
         names = SharedValues._fields[:_SHARED] + extra
         out = np.empty((len(names), n))
         loop = loops[request.method]
-        loop(F, P1, P2, S, t, out, status)
+        loop(rows, P1, P2, S, t, out, status)
     else:
         names = TwoFocalValues._fields[:_TWO]
         out = np.empty((len(names), n))
-        loops["two"](F, P1, P2, S, request.method == "newsam", t, out, status)
+        loops["two"](rows, P1, P2, S, request.method == "newsam", t, out, status)
     if np.any(status == 1):
         require_finite(F, "F")
     if np.any(status == 2):
