@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..validation import require_finite
-from . import _svd, bougnoux, classify, conditioning, inputs, newsam, sturm
+from . import _backend, _svd, bougnoux, classify, conditioning, inputs, newsam, sturm
 from ._backend import Backend
 from .classify import NEWSAM_SCORES, STURM_SCORES, Request, SharedValues, TwoFocalValues
 
@@ -70,32 +70,19 @@ def _compile() -> dict[str, Any]:
     def div(a: float, b: float) -> float:
         return a / b  # IEEE: +-inf or NaN, as numpy (error_model="numpy")
 
-    def sqrt(x: float) -> float:
-        return math.sqrt(x) if x >= 0.0 else math.nan
-
-    def where(m: bool, a: Any, b: Any) -> Any:
-        return a if m else b
-
-    def maximum(a: float, b: float) -> float:
-        if a != a:
-            return a
-        if b != b:
-            return b
-        return a if a >= b else b
-
-    def logical_not(m: bool) -> bool:
-        return not m
+    def copysign(a: float, b: float) -> float:
+        return math.copysign(a, b)
 
     def isfinite(x: float) -> bool:
         return math.isfinite(x)
 
-    def copysign(a: float, b: float) -> float:
-        return math.copysign(a, b)
-
+    # the float back end's own functions, compiled (its division catches ZeroDivisionError,
+    # which numba's IEEE division never raises)
     jit = numba.njit(error_model="numpy", inline="always")
-    xp = Backend(div=jit(div), sqrt=jit(sqrt), where=jit(where), maximum=jit(maximum),
-                 copysign=jit(copysign), isfinite=jit(isfinite),
-                 logical_not=jit(logical_not), nan=math.nan, array=False)
+    xp = Backend(div=jit(div), sqrt=jit(_backend._sqrt), where=jit(_backend._where),
+                 maximum=jit(_backend._maximum), copysign=jit(copysign),
+                 isfinite=jit(isfinite), logical_not=jit(_backend._not), nan=math.nan,
+                 array=False)
     two_core = classify.two_focal_core
     newsam_core = classify.shared_newsam_core
     sturm_core = classify.shared_sturm_core
