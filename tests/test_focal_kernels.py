@@ -176,6 +176,9 @@ def test_compiled_path_validates(rng: np.random.Generator,
     F[4] = np.diag([1.0, 2.0, 3.0])
     with pytest.raises(InputError, match=r"indices \[4\]"):
         selfcal.focal_lengths_from_fundamental(F, c["pp1"], c["pp2"])
-    F[4, 0, 0] = np.inf
-    with pytest.raises(InputError, match="finite"):
-        selfcal.focal_lengths_from_fundamental(F, c["pp1"], c["pp2"])
+    F[4] = c["F"][4]
+    for row, col, bad in ((0, 0, np.inf), (0, 0, np.nan), (1, 2, np.nan), (2, 2, -np.inf)):
+        G = F.copy()
+        G[4, row, col] = bad
+        with pytest.raises(InputError, match="finite"):
+            selfcal.focal_lengths_from_fundamental(G, c["pp1"], c["pp2"])

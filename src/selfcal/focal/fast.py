@@ -97,7 +97,9 @@ def _compile() -> dict[str, Any]:
         a31, a32, a33 = F[i, 6], F[i, 7], F[i, 8]
         top = max(max(max(abs(a11), abs(a12)), max(abs(a13), abs(a21))),
                   max(max(abs(a22), abs(a23)), max(max(abs(a31), abs(a32)), abs(a33))))
-        finite = (top - top) == 0.0  # False for NaN and inf
+        # x - x is 0 for finite x and NaN for NaN and inf, whatever max() does with NaN
+        finite = ((a11 - a11) + (a12 - a12) + (a13 - a13) + (a21 - a21) + (a22 - a22)
+                  + (a23 - a23) + (a31 - a31) + (a32 - a32) + (a33 - a33)) == 0.0
         t = top if top > 0.0 else 1.0
         a = (a11 / t, a12 / t, a13 / t, a21 / t, a22 / t, a23 / t, a31 / t, a32 / t, a33 / t)
         rank3 = inputs.clearly_rank3(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
