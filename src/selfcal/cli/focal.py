@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     kw = {"method": args.method, "scale": args.scale, "threshold": args.threshold}
     if args.shared_focal:
         result = shared_focal_from_fundamental(F, pp1, **kw) if pp2 == pp1 else \
-            shared_focal_from_fundamental(F, pp1, pp2=pp2, **kw)
+            shared_focal_from_fundamental(F, pp1, principal_point2=pp2, **kw)
     else:
         result = focal_lengths_from_fundamental(F, pp1, pp2, **kw)
     fconf = extra.get("fundamental", {}).get("configuration")

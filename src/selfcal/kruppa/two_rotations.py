@@ -27,7 +27,7 @@ __all__ = ["calibrate_two_rotations"]
 
 _MOTIONS = ("auto", "parallel", "perpendicular")
 #: Relative singular-value tolerance: the 4 constraints of two special F must be independent.
-RANK_TOL = 1e-8
+INDEPENDENCE_TOL = 1e-8
 #: Bisection steps that locate each end of the chirality interval (in the angle t).
 BISECTION_STEPS = 30
 #: Zoom levels (ZOOM_SAMPLES each) used when the interval spans fewer than ZOOM_MIN_RUN
@@ -180,7 +180,7 @@ def calibrate_two_rotations(Fs: Sequence[np.ndarray] | np.ndarray, x1: Sequence[
                 best = (key, [i, j], list(lam), sv, Vt[-2:])
     _, choice_, scales, sv, basis = best
     scores.update(eigenvalue_choice=choice_, scales=scales, singular_values=sv.tolist())
-    if sv[3] <= RANK_TOL * sv[0]:
+    if sv[3] <= INDEPENDENCE_TOL * sv[0]:
         return fail(Status.RANK_DEFICIENT,
                     f"the two renormalized F give fewer than 4 independent constraints "
                     f"(singular values {np.array2string(sv, precision=3)}): the rotation "

@@ -107,7 +107,7 @@ def _given_fundamental(fundamental: Any, n: int) -> FundamentalResult:
 def _closed_form(F: np.ndarray, pp1: np.ndarray, pp2: np.ndarray, shared: bool,
                  method: str) -> FocalResult:
     if shared:
-        return shared_focal_from_fundamental(F, pp1, method=method, pp2=pp2)
+        return shared_focal_from_fundamental(F, pp1, method=method, principal_point2=pp2)
     return focal_lengths_from_fundamental(F, pp1, pp2, method=method)
 
 
