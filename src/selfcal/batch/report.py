@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..pipeline import ImageCalibration, PairReport
+from ..pipeline.plot import plot_calibration
 from ..results import Diagnostics, Status
 from .results import row_focal
 from .summary import latest_rows, summarize
@@ -66,7 +67,6 @@ def _fmt(value: Any, spec: str) -> str:
 
 
 def _plot(row: Mapping[str, Any], path: Path) -> bool:
-    from ..pipeline.plot import plot_calibration
 
     cal = calibration_from_row(row)
     if cal is None:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..batch import BatchOptions, run_batch
+from ..pipeline.features import DEFAULT_MAX_SIDE
 from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_INPUT, EXIT_OK
 
 
@@ -64,8 +66,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..batch import BatchOptions, run_batch
-    from ..pipeline.features import DEFAULT_MAX_SIDE
 
     options = BatchOptions(max_side=args.max_side or DEFAULT_MAX_SIDE, seed=args.seed,
                            timeout=args.timeout)

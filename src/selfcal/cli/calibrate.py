@@ -18,7 +18,10 @@ import sys
 
 import numpy as np
 
+from ..datasets import example_ground_truth
 from ..errors import InputError
+from ..pipeline import CalibrationOptions, calibrate_images
+from ..pipeline.plot import plot_calibration
 from ._common import (
     EXIT_CODES_HELP,
     EXIT_FAILED,
@@ -110,7 +113,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..pipeline import CalibrationOptions, calibrate_images
 
     # everything that can be refused is refused before minutes of work
     require_extra("cv2", "selfcal calibrate")
@@ -127,7 +129,6 @@ def run(args: argparse.Namespace) -> int:
     result = calibrate_images(args.inputs or None, options, progress=progress, rng=args.seed)
     truth = None
     if example:
-        from ..datasets import example_ground_truth
 
         truth = example_ground_truth()
     payload = None
@@ -181,7 +182,6 @@ def _write_outputs(args: argparse.Namespace, result, payload, truth) -> list[str
         else:
             notes.append(f"{flag}: calibration failed, {path!r} not written")
     if args.plot:
-        from ..pipeline.plot import plot_calibration
 
         plot_calibration(result, args.plot,
                          ground_truth=None if truth is None else truth.focal)

@@ -10,6 +10,11 @@ import argparse
 
 import numpy as np
 
+from ..fundamental import estimate_fundamental, sampson_error
+from ..geometry import image_center, intrinsics
+from ..refinement import estimate_focal_lengths
+from ..simulation import add_noise, add_outliers, general_motion
+from ..validation import as_rng
 from ._common import EXIT_FAILED, EXIT_OK, emit_json
 
 #: The fewest scene points a fundamental matrix and its inlier test can use.
@@ -62,11 +67,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # solvers load here, not at import, so that `selfcal --help` stays fast
-    from ..fundamental import estimate_fundamental, sampson_error
-    from ..geometry import image_center, intrinsics
-    from ..refinement import estimate_focal_lengths
-    from ..simulation import add_noise, add_outliers, general_motion
-    from ..validation import as_rng
 
     rng = as_rng(args.seed)
     size = (1024, 768)

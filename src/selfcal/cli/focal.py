@@ -27,6 +27,11 @@ from typing import Any
 import numpy as np
 
 from ..datasets.io import load_matches, load_matrices
+from ..errors import InputError
+from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
+from ..fundamental import estimate_fundamental
+from ..geometry import image_center
+from ..results import Status
 from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_OK, emit_json, xy_argument
 
 
@@ -66,8 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _principal_points(args: argparse.Namespace, x1: np.ndarray | None, x2: np.ndarray | None
                       ) -> tuple[tuple[float, float], tuple[float, float], str]:
-    from ..errors import InputError
-    from ..geometry import image_center
 
     if args.principal_point1 is not None:
         pp1 = args.principal_point1
@@ -113,9 +116,6 @@ def _summary(result: Any, shared: bool) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import InputError
-    from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
-    from ..results import Status
 
     allowed = ("newsam", "sturm") if args.shared_focal else ("newsam", "bougnoux")
     if args.method not in allowed:
@@ -128,7 +128,6 @@ def run(args: argparse.Namespace) -> int:
         Fs = load_matrices(args.fundamental, "--fundamental")
         F: np.ndarray = Fs[0] if len(Fs) == 1 else Fs
     else:
-        from ..fundamental import estimate_fundamental
 
         x1, x2 = load_matches(args.matches, "--matches")
         fr = estimate_fundamental(x1, x2, method=args.estimator,

@@ -14,6 +14,8 @@ import argparse
 import numpy as np
 
 from ..datasets.io import load_matches, load_matrices
+from ..errors import InputError
+from ..kruppa import calibrate_kruppa
 from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_OK, emit_json, xy_argument
 
 
@@ -40,8 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import InputError
-    from ..kruppa import calibrate_kruppa
 
     Fs = load_matrices(args.fundamentals, "--fundamentals")
     matches = None

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..reproduce import EXPERIMENTS, Progress, run_experiment, write_csv, write_plot
 from ._common import EXIT_OK, emit_json
 
 
@@ -49,7 +50,6 @@ def _natural(name: str) -> list:  # ma-fig3 before ma-fig10
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..reproduce import EXPERIMENTS, Progress, run_experiment, write_csv, write_plot
 
     if not args.experiment and args.json in EXPERIMENTS:  # "--json ma-fig5": JSON to stdout
         args.experiment, args.json = args.json, "-"

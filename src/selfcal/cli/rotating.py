@@ -13,6 +13,7 @@ import argparse
 import numpy as np
 
 from ..datasets.io import load_matrices
+from ..rotation import calibrate_rotating
 from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_OK, emit_json, xy_argument
 
 
@@ -30,7 +31,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..rotation import calibrate_rotating
 
     Hs = load_matrices(args.homographies, "--homographies")
     cal = calibrate_rotating(Hs, image_size=args.image_size)

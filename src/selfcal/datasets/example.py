@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .loaders import load_merton
 
 __all__ = [
     "EXAMPLE_SCALE",
@@ -128,7 +129,6 @@ def build_example(out_dir: str | Path, root: str | Path | None = None,
     """
     import cv2
 
-    from .loaders import load_merton
 
     m = load_merton(root)
     out = Path(out_dir)

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry import rotation_from_axis_angle
+from ..validation import as_rng
 from .io import decompose_projection, load_intrinsics, load_table, read_text, require_file
 
 __all__ = [
@@ -388,7 +389,6 @@ class StereoPair:
         Returns ``(x_left, x_right)`` of shape (N, 2); at most ``max_points`` of them, drawn
         at random with ``rng`` when given.
         """
-        from ..validation import as_rng
 
         d = self.disparity[::step, ::step]
         rows, cols = np.mgrid[0:self.disparity.shape[0]:step, 0:self.disparity.shape[1]:step]

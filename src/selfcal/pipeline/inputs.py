@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..datasets import example_images
 from ..errors import InputError
 from .exif import ExifInfo, read_exif
 from .features import load_image
@@ -115,7 +116,6 @@ def resolve_inputs(paths: str | Path | Sequence[str | Path | np.ndarray] | None,
     """
     note = ""
     if paths is None:
-        from ..datasets import example_images
 
         paths = list(example_images())
         note = "the bundled example (Merton College I, Oxford VGG)"

@@ -5,8 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import (
+    Status,
+    focal_lengths_bougnoux,
+    focal_lengths_from_fundamental,
+    shared_focal_from_fundamental,
+)
 from ..fundamental import fundamental_8pt
-from ..geometry import normalization_transform
+from ..geometry import hat, normalization_transform
 from ..simulation import Scene, add_noise, general_motion, look_at, verging_stereo_head
 from ._runner import ExperimentResult, Options, Series, experiment, summarize, trial_rng
 
@@ -16,7 +22,6 @@ def _random_fundamentals(n: int, g: np.random.Generator
     """``n`` exact pixel F of one camera in uniformly random poses: F, f, principal points."""
     from scipy.spatial.transform import Rotation
 
-    from ..geometry import hat
 
     R = Rotation.random(n, random_state=g).as_matrix()
     t = g.normal(size=(n, 3))
@@ -33,7 +38,6 @@ def _random_fundamentals(n: int, g: np.random.Generator
 
 @experiment("newsam-mu-roots", "how often the roots of eq. (39) satisfy mu1 < -1 < mu2", 10000)
 def mu_roots(trials: int, seed: int, opts: Options) -> ExperimentResult:
-    from .. import Status, shared_focal_from_fundamental
 
     g = np.random.default_rng(np.random.SeedSequence([seed, 39]))
     F, f, pp = _random_fundamentals(trials, g)
@@ -59,7 +63,6 @@ def mu_roots(trials: int, seed: int, opts: Options) -> ExperimentResult:
 @experiment("newsam-degeneracy",
             "a stereo head tilted through the coplanar-axes configuration (class i)", 100)
 def degeneracy(trials: int, seed: int, opts: Options) -> ExperimentResult:
-    from .. import focal_lengths_from_fundamental, shared_focal_from_fundamental
 
     elevations = [-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0]
     noise, focal, pp = 0.5, 800.0, (320.0, 240.0)
@@ -106,7 +109,6 @@ def simple_intrinsics(f: float, pp: tuple[float, float]) -> np.ndarray:
 def mu_roots_noisy(trials: int, seed: int, opts: Options) -> ExperimentResult:
     """The section-5 observation on F estimated from noisy matches: how often the roots are
     complex, or real without straddling -1 (then no admissible focal length exists)."""
-    from .. import shared_focal_from_fundamental
 
     size, noise = (640, 480), 1.0
     Fs, pps = [], []
@@ -154,7 +156,6 @@ def class_ii(trials: int, seed: int, opts: Options) -> ExperimentResult:
     whose components orthogonal to the baseline X are Z and Y). Both cameras see a ball of
     points around (0.5, 0.25, 0.25).
     """
-    from .. import focal_lengths_from_fundamental, shared_focal_from_fundamental
 
     angles = [-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0]
     noise, focal, pp, size = 0.5, 300.0, (320.0, 240.0), (640, 480)
@@ -270,7 +271,6 @@ def focal_least_squares(F: np.ndarray, pp1, pp2, scale: float, total: bool = Fal
 @experiment("newsam-lstsq",
             "eq. (26) on rank-2 F against least squares / TLS of eq. (23) on full-rank F", 100)
 def lstsq(trials: int, seed: int, opts: Options) -> ExperimentResult:
-    from .. import focal_lengths_bougnoux, focal_lengths_from_fundamental
 
     noise_levels = [0.0, 0.5, 1.0, 2.0, 3.0]
     f1, f2, pp1, pp2, size = 800.0, 1100.0, (330.0, 235.0), (310.0, 250.0), (640, 480)
