@@ -302,3 +302,32 @@ def test_bougnoux_formula_fails_silently_where_we_report_the_class() -> None:
     raw = [400.0 * np.sqrt(v) if v > 0 else np.nan for v in (f1sq, f2sq)]
     assert not (rel(raw[0], 700.0) < 0.01 and rel(raw[1], 900.0) < 0.01)
     assert_failed(two(F, "bougnoux"), Status.DEGENERATE, "coplanar optical axes")
+
+
+def test_the_literal_solver_keeps_the_closed_forms_imaginary_verdict():
+    """Regression: solver="svd" answered f ~ 5e10 px where the closed form says
+    IMAGINARY_FOCAL (rounding near w = 1, f -> infinity, flips the sign of f^2)."""
+    F = np.array([[0.0, 0.0, -2.0], [0.0, 0.0, 1.0], [2.0, 0.0, -2024.0]])
+    pp = (1712.66, 1059.29)
+    closed = selfcal.focal_lengths_newsam(F, pp, pp)
+    literal = selfcal.focal_lengths_newsam(F, pp, pp, solver="svd")
+    assert closed.status == Status.IMAGINARY_FOCAL
+    assert literal.status == Status.IMAGINARY_FOCAL and literal.f1 is None
+
+
+def test_forward_motion_with_a_pan_is_not_a_pure_translation():
+    """Regression: the baseline along the optical axis with a 5-degree pan scored 0.0027
+    on the upper-left-block translation score and was refused as a pure translation,
+    though eq. (39) gives f exactly there; the one-camera skew score is first order in the
+    rotation for any translation."""
+    from selfcal.geometry import fundamental_from_pose, intrinsics, rotation_about
+
+    K = intrinsics(800.0, (320.0, 240.0))
+    for pan in (5.0, 10.0):
+        F = fundamental_from_pose(K, K, rotation_about([0.0, 1.0, 0.0], np.radians(pan)),
+                                  np.array([0.0, 0.0, -1.0]))
+        r = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0))
+        assert r and abs(r.f - 800.0) < 1e-6
+    F = fundamental_from_pose(K, K, np.eye(3), np.array([0.0, 0.0, -1.0]))
+    r = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0))
+    assert r.status == Status.DEGENERATE and r.diagnostics.configuration == "pure translation"

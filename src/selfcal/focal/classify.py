@@ -19,13 +19,19 @@ from .conditioning import Conditioned, rank_residual, singular_values
 from .newsam import (
     Factors,
     degeneracy_factors,
+    skew_score,
     solve_shared_quadratic,
     translation_score,
     two_focal_closed_form,
 )
 from .outcomes import Outcome
 from .sturm import sturm_closed_form
-from .thresholds import RESCALE_FACTOR, TRANSLATION_THRESHOLD
+from .thresholds import (
+    RESCALE_FACTOR,
+    SKEW_THRESHOLD,
+    TRANSLATION_BLOCK_THRESHOLD,
+    TRANSLATION_THRESHOLD,
+)
 
 __all__ = ["NEWSAM_SCORES", "SHARED_METHODS", "STURM_SCORES", "TWO_FOCAL_METHODS", "Request",
            "SharedValues", "TwoFocalValues", "evaluate", "shared_newsam_core",
@@ -186,8 +192,12 @@ def shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Facto
                  residual: Any) -> tuple[Any, Any, tuple]:
     """What both shared-focal methods share: ``(fix, pure, values)``, ``values`` the first
     nine fields of :class:`SharedValues`."""
-    translation = translation_score(xp, A, rho(xp, fsq, valid))
-    pure = translation < TRANSLATION_THRESHOLD
+    # one camera: the whole symmetric part, first order in the rotation for any motion; R = I
+    # seen by two different cameras keeps an exactly skew upper-left block
+    r = rho(xp, fsq, valid)
+    translation = skew_score(xp, A, r)
+    pure = (translation < SKEW_THRESHOLD) | (translation_score(xp, A, r)
+                                             < TRANSLATION_BLOCK_THRESHOLD)
     fix = degenerate | ambiguous | pure | dec.rank1 | flat
     return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * xp.sqrt(fsq), fsq * s * s, score,
                        translation, fac.class_i, fac.class_ii, residual,

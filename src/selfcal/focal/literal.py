@@ -52,8 +52,14 @@ def solve_literal(inputs: FocalInputs, request: Request) -> TwoFocalValues:
         ok1 = (f1sq > 0) & (f1sq < np.inf)
         ok2 = (f2sq > 0) & (f2sq < np.inf)
         imag = np.where(ok1, np.where(ok2, OK, IMAG_2), np.where(ok2, IMAG_1, IMAG_12))
-        code = np.where(np.isin(v.code, (OK, IMAG_1, IMAG_2, IMAG_12)), imag, v.code)
+        # the closed form's classification holds (module docstring): where it finds f^2 <= 0
+        # the literal solve differs only by rounding near w = 1 (f -> infinity) and must
+        # not turn that into a focal length (f ~ 5e10 px once)
+        closed_imag = np.isin(v.code, (IMAG_1, IMAG_2, IMAG_12))
+        code = np.where(closed_imag, v.code, np.where(v.code == OK, imag, v.code))
         ss = s * s
+        f1sq = np.where(closed_imag, np.asarray(v.f1_squared) / ss, f1sq)
+        f2sq = np.where(closed_imag, np.asarray(v.f2_squared) / ss, f2sq)
         out = v._replace(code=code.astype(np.int8), f1=s * np.sqrt(f1sq), f2=s * np.sqrt(f2sq),
                          f1_squared=f1sq * ss, f2_squared=f2sq * ss)
     if single:

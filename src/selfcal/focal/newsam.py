@@ -50,7 +50,7 @@ from .thresholds import LINEAR_TOL
 
 __all__ = ["Factors", "SharedRoots", "degeneracy_factors", "newsam_focal_squared",
            "newsam_linear_system", "newsam_shared_focal_squared", "shared_quadratic",
-           "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
+           "skew_score", "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -120,6 +120,26 @@ def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     off = r2 * (a13 * a13 + a23 * a23 + a31 * a31 + a32 * a32)
     pt = r2 * r2 * (a11 * a11 + a22 * a22 + 0.5 * (a12 + a21) * (a12 + a21)) + a33 * a33
     return xp.sqrt(xp.div(pt, tl + off + a33 * a33)) * _SQRT2
+
+
+def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
+    """``|B + B^T| / (2 |B|)`` of ``B = diag(rho, rho, 1) A diag(rho, rho, 1)``: one camera's
+    conditioned F seen in its own normalized coordinates (``rho`` its focal length in
+    conditioned units). One camera that only translates has ``B ~ [t]_x``, skew-symmetric in
+    every conditioned frame (a congruence keeps skew-symmetry); a rotation by ``theta``
+    adds a symmetric part of first order in ``theta`` for any translation direction (about
+    ``theta / 2`` in radians). :func:`translation_score` looks only at the upper-left block
+    (so that it also holds for two focal lengths), where forward motion with a pan is
+    second order: a 10-degree pan scored 0.015 there and was called a pure translation."""
+    a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
+    r2 = rho * rho
+    b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
+    b13, b23, b31, b32 = rho * a13, rho * a23, rho * a31, rho * a32
+    sym = (4.0 * (b11 * b11 + b22 * b22 + a33 * a33) + 2.0 * ((b12 + b21) * (b12 + b21)
+           + (b13 + b31) * (b13 + b31) + (b23 + b32) * (b23 + b32)))
+    norm = (b11 * b11 + b12 * b12 + b13 * b13 + b21 * b21 + b22 * b22 + b23 * b23
+            + b31 * b31 + b32 * b32 + a33 * a33)
+    return 0.5 * xp.sqrt(xp.div(sym, norm))
 
 
 def two_focal_closed_form(xp: Backend, A: tuple, dec: Decomposition, fac: Factors

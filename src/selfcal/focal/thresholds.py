@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 __all__ = ["DEGENERACY_THRESHOLD", "LINEAR_TOL", "RESCALE_FACTOR", "SHARED_THRESHOLD",
+           "SKEW_THRESHOLD", "TRANSLATION_BLOCK_THRESHOLD",
            "TRANSLATION_THRESHOLD"]
 
 #: Two focal lengths: DEGENERATE when the class-(i) or class-(ii) score is below this.
@@ -21,10 +22,22 @@ DEGENERACY_THRESHOLD = 0.005
 SHARED_THRESHOLD = 1e-3
 
 #: F has the pattern of a pure translation ``K2^-T [t]x K1^-1`` (R = I) when its translation
-#: score (:func:`selfcal.focal.newsam.translation_score`) is below this: a rotation below
-#: ~1 deg. The shared-focal methods report it DEGENERATE; with noise their equations do not
-#: vanish there, but they determine nothing.
+#: score (:func:`selfcal.focal.newsam.translation_score`, two focal lengths) is below this: a
+#: rotation below ~1 deg with a lateral translation. The methods report it DEGENERATE; with
+#: noise their equations do not vanish there, but they determine nothing.
 TRANSLATION_THRESHOLD = 0.02
+
+#: One camera's F is that of a pure translation when its skew score
+#: (:func:`selfcal.focal.newsam.skew_score`, about half the rotation angle in radians for
+#: any translation, forward motion included) is below this: a rotation below ~1.1 deg.
+#: Measured at 1 px (8-point F, 100 points, 60 scenes): every pure translation scores below
+#: it; forward motion with a 5-degree pan scores 0.04 and is solved (exactly without noise).
+SKEW_THRESHOLD = 0.01
+#: ... or when its upper-left-block translation score is below this (exactly 0 for R = I
+#: whatever the two focal lengths; forward motion with a pan of theta scores about
+#: theta^2 / 4 there: 0.0019 at 5 deg): a pure translation seen by two different cameras is
+#: still named one by the shared methods.
+TRANSLATION_BLOCK_THRESHOLD = 1e-3
 
 #: (39) is solved as the linear equation when ``|a| <= LINEAR_TOL (|b| + |c|)``.
 LINEAR_TOL = 1e-10
