@@ -14,14 +14,11 @@ both frames).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ..fundamental import fundamental_8pt, homography_dlt
 from ..geometry import rotation_about
 from ..simulation import AXES, Scene, motion_sequence, parse_motion_code, points_in_view
-from ..simulation.protocols import MA_IMAGE_SIZE
+from ..simulation.protocols import MA_IMAGE_SIZE, MaTrial
 from ..validation import choice
 from ._runner import Options
 
@@ -70,33 +67,8 @@ def from_solver(K_in: np.ndarray, S: np.ndarray) -> np.ndarray:
     return K / K[2, 2]
 
 
-@dataclass(frozen=True)
-class Trial:
-    """One trial: the true scene, its noisy observations and the image pairs used."""
-
-    scene: Scene
-    observations: tuple[np.ndarray, ...]
-    code: str
-    pairs: tuple[tuple[int, int], ...]
-
-    @property
-    def K(self) -> np.ndarray:
-        return self.scene.Ks[0]
-
-    def exact_fundamentals(self) -> list[np.ndarray]:
-        return [self.scene.fundamental(i, j) for i, j in self.pairs]
-
-    def fundamentals(self, normalization: str = "isotropic") -> list[np.ndarray]:
-        """F of each pair by the normalized 8-point algorithm on the noisy observations."""
-        obs = self.observations
-        return [fundamental_8pt(obs[i], obs[j], normalization=normalization)
-                for i, j in self.pairs]
-
-    def homographies(self) -> list[np.ndarray]:
-        """H of each pair by the normalized DLT on the noisy observations."""
-        obs = self.observations
-        return [homography_dlt(obs[i], obs[j]) for i, j in self.pairs]
-
+#: One trial of the papers' protocols (:class:`selfcal.simulation.MaTrial`, any pairing).
+Trial = MaTrial
 
 def _axis(a: object) -> np.ndarray:
     return AXES[a] if isinstance(a, str) else np.asarray(a, dtype=float)

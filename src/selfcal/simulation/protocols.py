@@ -55,19 +55,23 @@ def parse_motion_code(code: str) -> list[tuple[str, str | None]]:
 
 @dataclass(frozen=True)
 class MaTrial:
-    """One trial: the true scene and its noisy observations (one (N, 2) array per view)."""
+    """One trial: the true scene, its noisy observations (one (N, 2) array per view) and the
+    image pairs whose F or H are used (default: view 0 with each other view, the paper's
+    reading; consecutive frames are another choice)."""
 
     scene: Scene
     observations: tuple[np.ndarray, ...]
     code: str
+    pairs: tuple[tuple[int, int], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.pairs:
+            object.__setattr__(self, "pairs",
+                               tuple((0, k) for k in range(1, self.scene.num_views)))
 
     @property
     def K(self) -> np.ndarray:
         return self.scene.Ks[0]
-
-    @property
-    def pairs(self) -> list[tuple[int, int]]:
-        return [(0, k) for k in range(1, self.scene.num_views)]
 
     def exact_fundamentals(self) -> list[np.ndarray]:
         return [self.scene.fundamental(i, j) for i, j in self.pairs]
