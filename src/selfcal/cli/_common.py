@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -140,3 +142,38 @@ def plain_text(text: str | None) -> str | None:
         return target.rsplit(".", 1)[-1] if m.group(1) else target
 
     return _ROLE.sub(role, text).replace("``", "")
+
+
+def integer_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type``: a whole number of at least ``minimum``."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected at least {minimum}, got {value}")
+        return value
+
+    return convert
+
+
+def number_in(low: float, high: float = float("inf"), *,
+              open_low: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in ``[low, high)`` (``(low, high)`` with
+    ``open_low``)."""
+
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        bad_low = value <= low if open_low else value < low
+        if not math.isfinite(value) or bad_low or value >= high:
+            lo = f"{'>' if open_low else '>='} {low:g}"
+            hi = "" if high == float("inf") else f" and < {high:g}"
+            raise argparse.ArgumentTypeError(f"expected a number {lo}{hi}, got {text!r}")
+        return value
+
+    return convert

@@ -13,27 +13,14 @@ import sys
 
 from ..batch import BatchOptions, run_batch
 from ..pipeline.features import DEFAULT_MAX_SIDE
-from ._common import EXIT_CODES_HELP, EXIT_FAILED, EXIT_INPUT, EXIT_OK
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+from ._common import (
+    EXIT_CODES_HELP,
+    EXIT_FAILED,
+    EXIT_INPUT,
+    EXIT_OK,
+    integer_at_least,
+    number_in,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,16 +33,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", "-o", required=True, metavar="RESULTS",
                    help="JSON Lines file the rows are appended to (created if absent)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    where.add_argument("--workers", type=integer_at_least(1), default=None, metavar="N",
                        help="workers of the embedded LocalCluster (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="a running Dask scheduler, e.g. tcp://host:8786 (its workers need "
                             "selfcal and must see the manifest's paths)")
-    p.add_argument("--timeout", type=_positive_float, default=None, metavar="SECONDS",
+    p.add_argument("--timeout", type=number_in(0.0, open_low=True), default=None, metavar="SECONDS",
                    help="stop a task after this long; its row gets status TIMEOUT")
     p.add_argument("--retry-failed", action="store_true",
                    help="also rerun the sequences whose row is ERROR or TIMEOUT")
-    p.add_argument("--max-side", type=_positive_int, default=None, metavar="PX",
+    p.add_argument("--max-side", type=integer_at_least(1), default=None, metavar="PX",
                    help="downscale images so that the longer side is at most PX for feature "
                         "detection (default: that of selfcal calibrate)")
     p.add_argument("--report", metavar="HTML", default=None,

@@ -28,6 +28,7 @@ from ._common import (
     EXIT_OK,
     check_outputs,
     emit_json,
+    integer_at_least,
     parse_xy,
     require_extra,
     warn,
@@ -60,16 +61,6 @@ def _prior(text: str) -> float | str:
     return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"expected at least 2, got {value}")
-    return value
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "calibrate", help="intrinsics K from photos or a video of one camera",
@@ -92,7 +83,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prior-focal", type=_prior, default=None, metavar="PX | exif",
                    help="a prior focal length in px, or 'exif' (from EXIF focal length and "
                         "sensor size); a prior, never a substitute for a failed estimate")
-    p.add_argument("--max-frames", type=_positive_int, default=20, metavar="N",
+    p.add_argument("--max-frames", type=integer_at_least(2), default=20, metavar="N",
                    help="at most N key frames from a video (default 20)")
     p.add_argument("--json", metavar="PATH", default=None,
                    help="write the result as JSON to PATH ('-' for stdout, which silences "

@@ -15,36 +15,10 @@ from ..geometry import image_center, intrinsics
 from ..refinement import estimate_focal_lengths
 from ..simulation import add_noise, add_outliers, general_motion
 from ..validation import as_rng
-from ._common import EXIT_FAILED, EXIT_OK, emit_json
+from ._common import EXIT_FAILED, EXIT_OK, emit_json, integer_at_least, number_in
 
 #: The fewest scene points a fundamental matrix and its inlier test can use.
 MIN_POINTS = 16
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < MIN_POINTS:
-        raise argparse.ArgumentTypeError(f"expected at least {MIN_POINTS} points, got {value}")
-    return value
-
-
-def _number(low: float, high: float = float("inf"), *, open_low: bool = False):
-    def convert(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        bad_low = value <= low if open_low else value < low
-        if not np.isfinite(value) or bad_low or value >= high:
-            lo = f"{'>' if open_low else '>='} {low:g}"
-            hi = "" if high == float("inf") else f" and < {high:g}"
-            raise argparse.ArgumentTypeError(f"expected a number {lo}{hi}, got {text!r}")
-        return value
-
-    return convert
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,13 +27,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seed", type=int, default=0,
                    help="random seed, non-negative (default 0)")
-    p.add_argument("--focal", type=_number(0.0, open_low=True), default=1000.0,
+    p.add_argument("--focal", type=number_in(0.0, open_low=True), default=1000.0,
                    help="true focal length, px (default 1000)")
-    p.add_argument("--points", type=_count, default=200,
+    p.add_argument("--points", type=integer_at_least(MIN_POINTS), default=200,
                    help=f"number of scene points (default 200, at least {MIN_POINTS})")
-    p.add_argument("--noise", type=_number(0.0), default=1.0,
+    p.add_argument("--noise", type=number_in(0.0), default=1.0,
                    help="pixel noise sigma (default 1)")
-    p.add_argument("--outliers", type=_number(0.0, 1.0), default=0.2,
+    p.add_argument("--outliers", type=number_in(0.0, 1.0), default=0.2,
                    help="fraction of outliers, 0 <= x < 1 (default 0.2)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
     p.set_defaults(func=run)
