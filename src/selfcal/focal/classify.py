@@ -28,6 +28,7 @@ from .outcomes import Outcome
 from .sturm import sturm_closed_form
 from .thresholds import (
     RESCALE_FACTOR,
+    SKEW_GUARD,
     SKEW_THRESHOLD,
     TRANSLATION_BLOCK_THRESHOLD,
     TRANSLATION_THRESHOLD,
@@ -196,8 +197,9 @@ def shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Facto
     # seen by two different cameras keeps an exactly skew upper-left block
     r = rho(xp, fsq, valid)
     translation = skew_score(xp, A, r)
-    pure = (translation < SKEW_THRESHOLD) | (translation_score(xp, A, r)
-                                             < TRANSLATION_BLOCK_THRESHOLD)
+    block = translation_score(xp, A, r)
+    pure = ((translation < SKEW_THRESHOLD) | (block < TRANSLATION_BLOCK_THRESHOLD)
+            | ((block < TRANSLATION_THRESHOLD) & (translation < SKEW_GUARD)))
     fix = degenerate | ambiguous | pure | dec.rank1 | flat
     return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * xp.sqrt(fsq), fsq * s * s, score,
                        translation, fac.class_i, fac.class_ii, residual,

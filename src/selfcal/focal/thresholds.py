@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 __all__ = ["DEGENERACY_THRESHOLD", "LINEAR_TOL", "RESCALE_FACTOR", "SHARED_THRESHOLD",
-           "SKEW_THRESHOLD", "TRANSLATION_BLOCK_THRESHOLD",
+           "SKEW_GUARD", "SKEW_THRESHOLD", "TRANSLATION_BLOCK_THRESHOLD",
            "TRANSLATION_THRESHOLD"]
 
 #: Two focal lengths: DEGENERATE when the class-(i) or class-(ii) score is below this.
@@ -38,6 +38,12 @@ SKEW_THRESHOLD = 0.01
 #: theta^2 / 4 there: 0.0019 at 5 deg): a pure translation seen by two different cameras is
 #: still named one by the shared methods.
 TRANSLATION_BLOCK_THRESHOLD = 1e-3
+#: ... or when the upper-left-block score is below TRANSLATION_THRESHOLD and the skew score
+#: below this (a rotation below ~3.4 deg): the block test, evaluated at a (clamped) estimate,
+#: also refuses the noise-dominated estimates near the shared-focal degeneracy (symmetric
+#: vergence), where the estimate is far from the truth and the rotation's signature scaled
+#: away; the guard keeps it from refusing forward motion with a real pan (skew 0.04 at 5 deg).
+SKEW_GUARD = 0.03
 
 #: (39) is solved as the linear equation when ``|a| <= LINEAR_TOL (|b| + |c|)``.
 LINEAR_TOL = 1e-10
