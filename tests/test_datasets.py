@@ -27,7 +27,7 @@ from selfcal.datasets import (
 )
 from selfcal.datasets.loaders import ENV_VAR
 from selfcal.errors import InputError
-from selfcal.geometry import rotation_about
+from selfcal.geometry import rotation_about, rotation_from_axis_angle
 
 #: Sampson distance (px) below which the ground-truth matches of Merton fit the VGG cameras.
 MERTON_SAMPSON_PX = 1.0
@@ -486,3 +486,22 @@ def test_temple_malformed_parameters_are_input_errors(shared_data, tmp_path):
     par.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(InputError, match="not a text file"):
         load_temple_ring(tmp_path)
+
+
+def test_decompose_projection_at_any_scale_and_singular_cameras():
+    """Regression: LinAlgError / an overflow RuntimeWarning at scales 1e300, 1e-300."""
+    import warnings
+
+    K = np.array([[800.0, 0.0, 320.0], [0.0, 780.0, 240.0], [0.0, 0.0, 1.0]])
+    R = rotation_from_axis_angle([0.1, -0.2, 0.3])
+    P = K @ np.column_stack([R, [1.0, 2.0, 3.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for s in (1e300, 1e-300, -2.0):
+            K2, R2, t2 = decompose_projection(P * s)
+            np.testing.assert_allclose(K2, K, rtol=1e-9)
+            np.testing.assert_allclose(R2, R, atol=1e-12)
+            np.testing.assert_allclose(t2, [1.0, 2.0, 3.0], rtol=1e-9)
+    for bad in (np.zeros((3, 4)), np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]])):
+        with pytest.raises(InputError, match="finite camera"):
+            decompose_projection(bad)

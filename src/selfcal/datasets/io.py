@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.linalg import rq
 
 from ..errors import InputError
 from ..validation import as_matrix, as_point_pair
@@ -243,12 +244,14 @@ def decompose_projection(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     The sign of P is chosen so that ``det(P[:, :3]) > 0``; then flipping the signs of the RQ
     factors to make K's diagonal positive leaves ``det R = +1``.
     """
-    from scipy.linalg import rq
-
     P = as_matrix(P, "P", (3, 4))
+    top = float(np.abs(P).max())
+    if top == 0.0:
+        raise InputError("P: expected a finite camera (det P[:, :3] != 0), got zeros")
+    P = P / top  # any scale: the decomposition is scale-free
     M = P[:, :3]
     d = np.linalg.det(M)
-    if abs(d) < 1e-300:
+    if abs(d) < 1e-12:  # relative to |P| = 1
         raise InputError("P: expected a finite camera (det P[:, :3] != 0)")
     if d < 0:
         P = -P
