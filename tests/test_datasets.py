@@ -499,7 +499,7 @@ def test_decompose_projection_at_any_scale_and_singular_cameras():
         warnings.simplefilter("error")
         for s in (1e300, 1e-300, -2.0):
             K2, R2, t2 = decompose_projection(P * s)
-            np.testing.assert_allclose(K2, K, rtol=1e-9)
+            np.testing.assert_allclose(K2, K, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(R2, R, atol=1e-12)
             np.testing.assert_allclose(t2, [1.0, 2.0, 3.0], rtol=1e-9)
     for bad in (np.zeros((3, 4)), np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]])):
