@@ -301,3 +301,19 @@ def test_an_absurd_prior_is_an_input_error():
     with pytest.raises(selfcal.InputError, match="prior_focal"):
         selfcal.calibrate_images(options=selfcal.CalibrationOptions(prior_focal=1e300),
                                  progress=False)
+
+
+def test_a_photo_rotated_about_its_centre_is_refused():
+    """Regression: a photo and the same photo rotated 10 degrees about the image centre gave
+    'pure rotation: f = 310.7 +- 31.1' (truth ~554): such a rotation holds for every f."""
+    import cv2
+
+    from selfcal.datasets import example_images
+
+    img = cv2.imread(str(example_images()[0]), cv2.IMREAD_GRAYSCALE)
+    h, w = img.shape
+    rot = cv2.warpAffine(img, cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), 10.0, 1.0),
+                         (w, h))
+    r = selfcal.calibrate_images([img, rot], progress=False)
+    assert not r and r.status == selfcal.Status.DEGENERATE
+    assert "every focal length" in r.reason
