@@ -231,6 +231,48 @@ def _cli_focal(data: Any) -> None:
 test_cli_focal, test_cli_focal_fuzz = _cli_focal
 
 
+def _matrix_text(data: Any, count: int) -> str:
+    """A matrix file of ``count`` 3x3 matrices drawn from the strategies, or garbage text."""
+    rows = []
+    for _ in range(count):
+        M = data.draw(_matrix_input())
+        if not (isinstance(M, np.ndarray) and M.dtype.kind == "f" and M.shape == (3, 3)):
+            return data.draw(st.text(max_size=60))
+        rows.extend(" ".join(repr(float(v)) for v in row) for row in M)
+    return "\n".join(rows)
+
+
+@_property("small")
+def _cli_matrices(data: Any) -> None:
+    """`selfcal kruppa` and `selfcal rotating` on any matrix file: exit 0, 2 or 3, never a
+    traceback."""
+    import io
+    import tempfile
+    from contextlib import redirect_stderr, redirect_stdout
+
+    command = data.draw(st.sampled_from(["kruppa", "rotating"]))
+    text = _matrix_text(data, data.draw(st.integers(0, 4)))
+    flag = "--fundamentals" if command == "kruppa" else "--homographies"
+    extra = (["--motion", data.draw(st.sampled_from(["auto", "parallel", "perpendicular",
+                                                      "general"]))]
+             if command == "kruppa" else [])
+    with tempfile.TemporaryDirectory() as d:
+        path = f"{d}/M.txt"
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        err = io.StringIO()
+        with redirect_stdout(io.StringIO()), redirect_stderr(err):
+            try:
+                code = cli_main([command, flag, path, *extra, "--json", "-"])
+            except SystemExit as exc:
+                code = exc.code
+    assert code in (0, 2, 3), err.getvalue()
+    assert "Traceback" not in err.getvalue()
+
+
+test_cli_matrices, test_cli_matrices_fuzz = _cli_matrices
+
+
 def test_input_errors_name_the_argument():
     try:
         selfcal.estimate_focal_lengths(np.zeros((10, 3, 3)), np.zeros((10, 2)),
