@@ -209,8 +209,9 @@ def _cli_focal(data: Any) -> None:
     F = data.draw(_matrix_input())
     text = data.draw(st.one_of(
         st.just("\n".join(" ".join(repr(float(v)) for v in row)
-                          for row in np.atleast_2d(np.asarray(F, dtype=object)).tolist())
-                if isinstance(F, np.ndarray) and F.dtype.kind == "f" else "1 2 3"),
+                          for row in np.asarray(F).tolist())
+                if isinstance(F, np.ndarray) and F.dtype.kind == "f" and F.ndim == 2
+                else "1 2 3"),
         st.text(max_size=40)))
     pp = data.draw(st.sampled_from(["319.5,239.5", "nan,1", "--", "1e999,0", "a,b", "1"]))
     with tempfile.TemporaryDirectory() as d:

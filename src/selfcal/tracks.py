@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .validation import as_float_array, require_finite
+from .validation import MAX_PIXEL, as_float_array, require_finite
 
 __all__ = ["Tracks", "build_tracks"]
 
@@ -90,6 +90,9 @@ class Tracks:
                              f"pixels, got {len(view)}, {len(point)}, {len(xy)}")
         if len(view) == 0:
             raise InputError("observations: expected at least one observation, got none")
+        if not np.all(np.isfinite(xy)) or np.abs(xy).max() > MAX_PIXEL:
+            raise InputError(f"observations: expected finite pixel coordinates below "
+                             f"{MAX_PIXEL:g} in magnitude, got {np.abs(xy).max():.3g}")
         if view.min() < 0 or point.min() < 0:
             raise InputError("observations: expected non-negative view and point ids")
         ids, point_c = np.unique(point, return_inverse=True)

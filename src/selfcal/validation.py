@@ -150,6 +150,10 @@ def as_matrices(a: object, name: str, min_count: int = 1) -> np.ndarray:
 #: Largest accepted magnitude of a point coordinate (pixels): products of two coordinates and
 #: a unit-scale matrix (epipolar residuals, squared distances) must stay finite in float64.
 MAX_COORDINATE = 1e100
+#: Largest accepted pixel coordinate or intrinsic entry where pixels meet a camera model
+#: (tracks, initial K of the bundle adjustment): no sensor is a billion pixels wide, and the
+#: reprojection of rays needs products of four normalized coordinates to stay finite.
+MAX_PIXEL = 1e9
 
 
 def as_points(a: object, name: str, min_count: int = 1, dim: int = 2) -> np.ndarray:

@@ -37,7 +37,7 @@ from ..rotation import calibrate_rotating
 from ..threads import limit_threads
 from ..tracks import Tracks, build_tracks
 from ..twoview import Configuration, TwoViewOptions
-from ..validation import as_count, as_flag, as_positive, as_rng
+from ..validation import as_count, as_flag, as_positive, as_rng, as_vector
 from ._progress import progress_bar
 from .features import DEFAULT_MAX_SIDE, Features, detect_features, match_features
 from .fusion import fuse_estimates
@@ -183,12 +183,10 @@ def _principal_point(principal_point: Any, size: tuple[int, int]) -> tuple[tuple
         raise InputError(f"principal_point: expected 'center', 'auto' or (x, y), got "
                          f"{principal_point!r}")
     try:
-        x, y = (float(v) for v in principal_point)
-    except (TypeError, ValueError):
+        x, y = (float(v) for v in as_vector(principal_point, "principal_point", 2))
+    except InputError:
         raise InputError(f"principal_point: expected 'center', 'auto' or (x, y), got "
                          f"{principal_point!r}") from None
-    if not (np.isfinite(x) and np.isfinite(y)):
-        raise InputError(f"principal_point: expected finite numbers, got {principal_point!r}")
     return (x, y), False
 
 

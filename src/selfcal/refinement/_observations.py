@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import InputError
 from ..results import Calibration
 from ..tracks import Tracks
-from ..validation import as_float_array, as_matrix, require_finite
+from ..validation import MAX_PIXEL, as_float_array, as_matrix, require_finite
 
 
 def parse_observations(observations: Any, visibility: Any = None) -> Tracks:
@@ -56,6 +56,9 @@ def _check_K(K: Any, name: str) -> np.ndarray:
     if abs(K[2, 2]) < 1e-300:
         raise InputError(f"{name}: expected K[2, 2] != 0")
     K = K / K[2, 2]
+    if np.abs(K).max() > MAX_PIXEL:
+        raise InputError(f"{name}: expected entries below {MAX_PIXEL:g} px, got "
+                         f"{np.abs(K).max():.3g}")
     if K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(np.abs(K[[1, 2, 2], [0, 0, 1]]) > 0):
         raise InputError(f"{name}: expected an upper-triangular K with positive focal "
                          f"lengths, got {np.array2string(K, precision=4)}")
