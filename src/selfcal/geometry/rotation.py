@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..validation import as_float_array, as_matrix, as_vector, unit_max
+from ..validation import as_float_array, as_matrix, as_vector, require_finite, unit_max
 
 #: Largest ``|R R^T - I|`` entry accepted as a rotation (estimated rotations are orthogonal
 #: to ~1e-12; a non-rotation has no axis and angle).
@@ -28,6 +28,7 @@ def hat(v: np.ndarray) -> np.ndarray:
     v = as_float_array(v, "v")
     if v.ndim not in (1, 2) or v.shape[-1] != 3:
         raise InputError(f"v: expected shape (3,) or (N, 3), got {v.shape}")
+    require_finite(v, "v")
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1] = -v[..., 2]
     out[..., 0, 2] = v[..., 1]
@@ -43,7 +44,8 @@ def vee(S: np.ndarray) -> np.ndarray:
     S = as_float_array(S, "S")
     if S.ndim not in (2, 3) or S.shape[-2:] != (3, 3):
         raise InputError(f"S: expected shape (3, 3) or (N, 3, 3), got {S.shape}")
-    A = 0.5 * (S - np.swapaxes(S, -1, -2))
+    require_finite(S, "S")
+    A = 0.5 * S - 0.5 * np.swapaxes(S, -1, -2)  # halves first: no overflow near 1.8e308
     return np.stack([A[..., 2, 1], A[..., 0, 2], A[..., 1, 0]], axis=-1)
 
 
