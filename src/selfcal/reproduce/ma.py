@@ -60,12 +60,20 @@ def _in_pixels(cal: Calibration, S: np.ndarray) -> tuple[np.ndarray | None, list
     return K, [from_solver(c.K, S) for c in cal.candidates]
 
 
+#: The reproductions run Hartley's method as published: selfcal's check that every H is a
+#: conjugate rotation under the recovered K (``calibrate_rotating(rotation_tol=0.03)``, which
+#: refuses a translating camera) is opened wide, else it decides Fig. 4 (every translating
+#: trial refused) and, in the pixel frame, half of Fig. 3 at 2 px.
+PAPER_ROTATION_TOL = 1.0
+
+
 def rotating_cal(trial: Trial, opts: Options) -> tuple[np.ndarray | None, list[np.ndarray]]:
     """Hartley's linear method in the run's frame."""
     size = trial.scene.image_size
     S, solver_size = solver_frame(opts.frame, size)
     cal = calibrate_rotating([to_solver_homography(H, S) for H in trial.homographies()],
-                             image_size=solver_size, precondition=preconditions(opts.frame))
+                             image_size=solver_size, precondition=preconditions(opts.frame),
+                             rotation_tol=PAPER_ROTATION_TOL)
     return _in_pixels(cal, S)
 
 

@@ -101,8 +101,8 @@ class Claim:
 
 CLAIMS = [
     Claim("rotation: < 6 % at 5 px (Fig. 3)", "ma-fig3", "rotation (Hartley)", 5.0,
-          "pixels: **fails** (over twice the bound, some trials not positive definite); "
-          "preconditioned: holds"),
+          "pixels: **fails** (nearly twice the bound, and 16 of 100 trials give no positive "
+          "definite or no plausible K); preconditioned: holds"),
     Claim("rotation method not robust to translation (Fig. 4): at T/R 0.5", "ma-fig4",
           "rotation (Hartley)", 0.5, "holds in both frames"),
     Claim("parallel: 5 % at 2 px (Fig. 5)", "ma-fig5", "parallel, non-isotropic F", 2.0,
