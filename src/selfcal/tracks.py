@@ -191,9 +191,9 @@ class Tracks:
         return ids, self.xy[ia[ids]], self.xy[ib[ids]]
 
     def select_points(self, keep: np.ndarray) -> Tracks:
-        """The tracks of the points where ``keep`` (bool, (num_points,)) holds, renumbered;
-        views without observations left are dropped and the rest renumbered in order
-        (``views_kept`` of :meth:`compact_views` tells which)."""
+        """The tracks of the points where ``keep`` (bool, (num_points,)) holds, renumbered in
+        order; view ids are kept (a view may be left without observations:
+        :meth:`compact_views` drops those)."""
         keep = np.asarray(keep, dtype=bool)
         new_id = np.cumsum(keep) - 1
         m = keep[self.point]
