@@ -1,0 +1,250 @@
+"""COLMAP (pycolmap) as the benchmark peer of :func:`selfcal.calibrate_images`.
+
+:func:`run_colmap` takes image paths and runs COLMAP's own photos-to-K pipeline: SIFT feature
+extraction, exhaustive matching with geometric verification, and incremental mapping, with one
+camera shared by all images (SIMPLE_RADIAL: f, cx, cy, k1). It returns the focal length of the
+largest reconstructed model and the seconds of each stage, or a "failed" record (never an
+exception) when COLMAP reconstructs nothing.
+
+Setting (COLMAP's documented defaults, pycolmap 4.2): ``ImageReaderOptions`` with
+``camera_model = SIMPLE_RADIAL`` and ``default_focal_length_factor = 1.2`` (start
+f = 1.2 max(w, h)); ``FeatureExtractionOptions`` defaults (SIFT, at most 8192 features, first
+octave -1); ``FeatureMatchingOptions`` defaults (brute force, ratio 0.8, cross check);
+``TwoViewGeometryOptions`` defaults (RANSAC max error 4 px); ``IncrementalPipelineOptions``
+defaults (``ba_refine_focal_length`` and ``ba_refine_extra_params`` on, principal point fixed,
+``init_min_tri_angle`` 16 deg, ``init_min_num_inliers`` 100). Changed from the defaults, and only
+for reproducibility: every stage single-threaded (``num_threads = 1``), CPU only, and the
+random seeds fixed (``pycolmap.set_random_seed``, the mapper's, the triangulator's and the
+RANSAC's ``random_seed``). COLMAP's default also takes a focal length from the EXIF tags as a
+prior; the start is set to 1.2 max(w, h) without a prior unless ``use_exif=True``, so that it is a
+self-calibration like selfcal's.
+
+Requires ``pycolmap`` (the ``bench`` extra); :func:`available` says whether it imports.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+#: COLMAP's documented default for the starting focal length, times max(width, height).
+DEFAULT_FOCAL_FACTOR = 1.2
+#: The seed of every random choice COLMAP makes here.
+SEED = 0
+
+
+def available() -> str | None:
+    """The installed pycolmap version, or None when ``import pycolmap`` fails."""
+    try:
+        import pycolmap
+    except ImportError:
+        return None
+    return str(getattr(pycolmap, "__version__", "installed"))
+
+
+@dataclass(frozen=True)
+class ColmapResult:
+    """One COLMAP run.
+
+    Attributes
+    ----------
+    ok : bool
+        True when at least one model was reconstructed.
+    status : str
+        ``"ok"``, ``"failed"`` (nothing reconstructed) or ``"error"`` (COLMAP raised).
+    f, k1, principal_point : estimated focal length (px), radial coefficient and principal
+        point of the shared camera in the largest model (None when failed). COLMAP's pixel
+        frame puts the top-left pixel's centre at (0.5, 0.5).
+    num_registered, num_images : images in the largest model, and images given.
+    num_models : models COLMAP reconstructed.
+    num_points : 3D points of the largest model.
+    reprojection_error : its mean reprojection error, px.
+    num_verified_pairs : image pairs that passed geometric verification.
+    seconds : extraction, matching and mapping seconds, and their sum ``total``.
+    message : why it failed, or a short summary.
+    """
+
+    ok: bool
+    status: str
+    f: float | None
+    k1: float | None
+    principal_point: tuple[float, float] | None
+    num_registered: int
+    num_images: int
+    num_models: int
+    num_points: int
+    reprojection_error: float | None
+    num_verified_pairs: int
+    seconds: dict[str, float] = field(default_factory=dict)
+    message: str = ""
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _failed(status: str, num_images: int, seconds: dict[str, float], message: str,
+            num_verified_pairs: int = 0) -> ColmapResult:
+    return ColmapResult(ok=False, status=status, f=None, k1=None, principal_point=None,
+                        num_registered=0, num_images=num_images, num_models=0, num_points=0,
+                        reprojection_error=None, num_verified_pairs=num_verified_pairs,
+                        seconds=seconds, message=message)
+
+
+def _single_threaded_options(pycolmap: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """COLMAP's default options with one thread and fixed seeds (see the module docstring)."""
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = "SIMPLE_RADIAL"
+    reader.default_focal_length_factor = DEFAULT_FOCAL_FACTOR
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.num_threads = 1
+    extraction.use_gpu = False
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.num_threads = 1
+    matching.use_gpu = False
+    verification = pycolmap.TwoViewGeometryOptions()
+    verification.ransac.random_seed = SEED
+    mapping = pycolmap.IncrementalPipelineOptions()
+    mapping.num_threads = 1
+    mapping.random_seed = SEED
+    mapping.mapper.num_threads = 1
+    mapping.mapper.random_seed = SEED
+    mapping.triangulation.random_seed = SEED
+    mapping.extract_colors = False
+    return reader, extraction, matching, verification, mapping
+
+
+def run_colmap(images: Sequence[str | os.PathLike[str]], *,
+               principal_point: tuple[float, float] | None = None,
+               image_size: tuple[int, int] | None = None,
+               use_exif: bool = False,
+               mapper_overrides: dict[str, Any] | None = None,
+               workdir: str | os.PathLike[str] | None = None) -> ColmapResult:
+    """Run COLMAP's SIFT extraction, exhaustive matching and incremental mapping on ``images``
+    with one shared SIMPLE_RADIAL camera, in a temporary directory.
+
+    Parameters
+    ----------
+    images : image file paths (at least two, all the same size).
+    principal_point : (cx, cy) in selfcal's pixel frame (top-left pixel centre at (0, 0)), fixed
+        during mapping (COLMAP's default keeps the principal point fixed); default: COLMAP's
+        image centre (w / 2, h / 2) in its own frame.
+    image_size : (width, height), only to check the images against; read from the files.
+    use_exif : keep COLMAP's EXIF focal prior when the files carry one (its default); off by
+        default, so every start is 1.2 max(w, h) without a prior.
+    mapper_overrides : attribute -> value set on ``IncrementalPipelineOptions`` (``"mapper."``
+        prefix for its ``mapper`` options), for a documented option tried on a separate set.
+    workdir : keep the database and model there instead of a deleted temporary directory.
+
+    Returns
+    -------
+    ColmapResult
+        Falsy with ``status`` ``"failed"`` when nothing was reconstructed, or ``"error"`` with
+        the exception text when COLMAP raised; never raises for COLMAP's own failures.
+    """
+    import pycolmap
+
+    paths = [Path(p).resolve() for p in images]
+    n = len(paths)
+    seconds: dict[str, float] = {}
+    if n < 2:
+        return _failed("failed", n, seconds, f"COLMAP needs two images or more, got {n}")
+    if workdir is not None:
+        Path(workdir).mkdir(parents=True, exist_ok=True)
+        return _run(pycolmap, paths, Path(workdir), principal_point, image_size, use_exif,
+                    mapper_overrides or {})
+    with tempfile.TemporaryDirectory(prefix="colmap-peer-") as tmp:
+        return _run(pycolmap, paths, Path(tmp), principal_point, image_size, use_exif,
+                    mapper_overrides or {})
+
+
+def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
+         image_size: Any, use_exif: bool, overrides: dict[str, Any]) -> ColmapResult:
+    n = len(paths)
+    seconds: dict[str, float] = {}
+    # The images as links in one folder, named in input order (COLMAP sorts by name).
+    image_dir = tmp / "images"
+    image_dir.mkdir()
+    names = []
+    for i, p in enumerate(paths):
+        name = f"{i:04d}{p.suffix.lower()}"
+        (image_dir / name).symlink_to(p)
+        names.append(name)
+    db_path = tmp / "database.db"
+    out = tmp / "sparse"
+    out.mkdir()
+    reader, extraction, matching, verification, mapping = _single_threaded_options(pycolmap)
+    for key, value in overrides.items():
+        target = mapping
+        if key.startswith("mapper."):
+            target, key = mapping.mapper, key.removeprefix("mapper.")
+        if not hasattr(target, key):
+            raise ValueError(f"IncrementalPipelineOptions has no option {key!r}")
+        setattr(target, key, value)
+    pycolmap.set_random_seed(SEED)
+    try:
+        t = time.perf_counter()
+        pycolmap.extract_features(db_path, image_dir, image_names=names,
+                                  camera_mode=pycolmap.CameraMode.SINGLE,
+                                  reader_options=reader, extraction_options=extraction,
+                                  device=pycolmap.Device.cpu)
+        seconds["extraction"] = time.perf_counter() - t
+        _set_start_camera(pycolmap, db_path, principal_point, image_size, use_exif)
+        t = time.perf_counter()
+        pycolmap.match_exhaustive(db_path, matching_options=matching,
+                                  verification_options=verification,
+                                  device=pycolmap.Device.cpu)
+        seconds["matching"] = time.perf_counter() - t
+        with pycolmap.Database.open(db_path) as db:
+            verified = int(db.num_verified_image_pairs())
+        t = time.perf_counter()
+        models = pycolmap.incremental_mapping(db_path, image_dir, out, options=mapping)
+        seconds["mapping"] = time.perf_counter() - t
+    except Exception as exc:  # COLMAP's failures surface as RuntimeError/ValueError
+        seconds["total"] = sum(seconds.values())
+        return _failed("error", n, seconds, f"{type(exc).__name__}: {exc}"[:300])
+    seconds["total"] = sum(seconds.values())
+    if not models:
+        return _failed("failed", n, seconds,
+                       f"COLMAP reconstructed nothing ({verified} verified pairs)", verified)
+    best = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
+    cam = next(iter(best.cameras.values()))
+    params = [float(v) for v in cam.params]
+    return ColmapResult(
+        ok=True, status="ok", f=params[0], k1=params[3],
+        principal_point=(params[1], params[2]),
+        num_registered=int(best.num_reg_images()), num_images=n, num_models=len(models),
+        num_points=int(best.num_points3D()),
+        reprojection_error=float(best.compute_mean_reprojection_error()),
+        num_verified_pairs=verified, seconds=seconds,
+        message=f"{best.num_reg_images()}/{n} registered, {best.num_points3D()} points, "
+                f"{len(models)} model(s)")
+
+
+def _set_start_camera(pycolmap: Any, db_path: Path, principal_point: Any, image_size: Any,
+                      use_exif: bool) -> None:
+    """The shared camera's start: f = 1.2 max(w, h) with no prior (unless the EXIF prior is
+    kept), k1 = 0, and the given principal point (selfcal's frame + 0.5 = COLMAP's frame)."""
+    with pycolmap.Database.open(db_path) as db:
+        cams = db.read_all_cameras()
+        if len(cams) != 1:
+            raise RuntimeError(f"expected one shared camera, the database has {len(cams)}")
+        cam = cams[0]
+        w, h = int(cam.width), int(cam.height)
+        if image_size is not None and (int(image_size[0]), int(image_size[1])) != (w, h):
+            raise ValueError(f"image_size {tuple(image_size)} differs from the files' {(w, h)}")
+        f0, cx, cy, k1 = (float(v) for v in cam.params)
+        if not (use_exif and cam.has_prior_focal_length):
+            f0 = DEFAULT_FOCAL_FACTOR * max(w, h)
+            cam.has_prior_focal_length = False
+        if principal_point is not None:
+            cx, cy = float(principal_point[0]) + 0.5, float(principal_point[1]) + 0.5
+        cam.params = [f0, cx, cy, 0.0]
+        db.update_camera(cam)
