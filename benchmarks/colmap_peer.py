@@ -36,6 +36,11 @@ from typing import Any
 DEFAULT_FOCAL_FACTOR = 1.2
 #: The seed of every random choice COLMAP makes here.
 SEED = 0
+#: The setting, as recorded beside the benchmark's results.
+SETTING = ("COLMAP defaults (SIFT extraction, exhaustive matching, incremental mapping), one "
+           "shared SIMPLE_RADIAL camera started at f = 1.2 max(w, h) with no focal prior "
+           "(EXIF prior only where stated), principal point fixed at the image centre or the "
+           "given one; num_threads = 1, CPU, random seeds 0")
 
 
 def available() -> str | None:
