@@ -209,6 +209,7 @@ def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
         seconds["matching"] = time.perf_counter() - t
         with pycolmap.Database.open(db_path) as db:
             verified = int(db.num_verified_image_pairs())
+            num_read = int(db.num_images())
         t = time.perf_counter()
         models = pycolmap.incremental_mapping(db_path, image_dir, out, options=mapping)
         seconds["mapping"] = time.perf_counter() - t
@@ -216,9 +217,11 @@ def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
         seconds["total"] = sum(seconds.values())
         return _failed("error", n, seconds, f"{type(exc).__name__}: {exc}"[:300])
     seconds["total"] = sum(seconds.values())
+    unread = f", only {num_read} of {n} images read" if num_read < n else ""
     if not models:
         return _failed("failed", n, seconds,
-                       f"COLMAP reconstructed nothing ({verified} verified pairs)", verified)
+                       f"COLMAP reconstructed nothing ({verified} verified pairs{unread})",
+                       verified)
     best = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
     cam = next(iter(best.cameras.values()))
     params = [float(v) for v in cam.params]
@@ -230,7 +233,7 @@ def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
         reprojection_error=float(best.compute_mean_reprojection_error()),
         num_verified_pairs=verified, seconds=seconds,
         message=f"{best.num_reg_images()}/{n} registered, {best.num_points3D()} points, "
-                f"{len(models)} model(s)")
+                f"{len(models)} model(s){unread}")
 
 
 def _set_start_camera(pycolmap: Any, db_path: Path, principal_point: Any, image_size: Any,
