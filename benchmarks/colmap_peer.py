@@ -12,12 +12,19 @@ f = 1.2 max(w, h)); ``FeatureExtractionOptions`` defaults (SIFT, at most 8192 fe
 octave -1); ``FeatureMatchingOptions`` defaults (brute force, ratio 0.8, cross check);
 ``TwoViewGeometryOptions`` defaults (RANSAC max error 4 px); ``IncrementalPipelineOptions``
 defaults (``ba_refine_focal_length`` and ``ba_refine_extra_params`` on, principal point fixed,
-``init_min_tri_angle`` 16 deg, ``init_min_num_inliers`` 100). Changed from the defaults, and only
-for reproducibility: every stage single-threaded (``num_threads = 1``), CPU only, and the
-random seeds fixed (``pycolmap.set_random_seed``, the mapper's, the triangulator's and the
-RANSAC's ``random_seed``). COLMAP's default also takes a focal length from the EXIF tags as a
-prior; the start is set to 1.2 max(w, h) without a prior unless ``use_exif=True``, so that it is a
-self-calibration like selfcal's.
+``init_min_tri_angle`` 16 deg, ``init_min_num_inliers`` 100, both relaxed by COLMAP itself when
+no initial pair is found). Changed from the defaults, and only for reproducibility: every stage
+single-threaded (``num_threads = 1``; ``num_threads=-1`` restores COLMAP's all-cores default,
+for timing), CPU only, and the random seeds fixed (``pycolmap.set_random_seed`` and the
+``random_seed`` of the mapper, the triangulator and the verification's RANSAC). COLMAP's
+default also takes a focal length from the EXIF tags as a prior; here the start is
+1.2 max(w, h) without a prior unless ``use_exif=True``, so that it is a self-calibration like
+selfcal's.
+
+Tried and not adopted: ``mapper.init_min_tri_angle`` from 16 down to 1 deg changes nothing on
+the temple ring's views 9-12 nor on the UZH pair. COLMAP's incremental mapper cannot start from
+two images alone: its log shows the initial pair's triangulation adding no observation, as its
+default of ignoring tracks seen in only two images implies, so a two-view set is "failed" here.
 
 Requires ``pycolmap`` (the ``bench`` extra); :func:`available` says whether it imports.
 """
@@ -103,23 +110,23 @@ def _failed(status: str, num_images: int, seconds: dict[str, float], message: st
                         seconds=seconds, message=message)
 
 
-def _single_threaded_options(pycolmap: Any) -> tuple[Any, Any, Any, Any, Any]:
-    """COLMAP's default options with one thread and fixed seeds (see the module docstring)."""
+def _options(pycolmap: Any, num_threads: int) -> tuple[Any, Any, Any, Any, Any]:
+    """COLMAP's default options with ``num_threads`` and fixed seeds (module docstring)."""
     reader = pycolmap.ImageReaderOptions()
     reader.camera_model = "SIMPLE_RADIAL"
     reader.default_focal_length_factor = DEFAULT_FOCAL_FACTOR
     extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = 1
+    extraction.num_threads = num_threads
     extraction.use_gpu = False
     matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = 1
+    matching.num_threads = num_threads
     matching.use_gpu = False
     verification = pycolmap.TwoViewGeometryOptions()
     verification.ransac.random_seed = SEED
     mapping = pycolmap.IncrementalPipelineOptions()
-    mapping.num_threads = 1
+    mapping.num_threads = num_threads
     mapping.random_seed = SEED
-    mapping.mapper.num_threads = 1
+    mapping.mapper.num_threads = num_threads
     mapping.mapper.random_seed = SEED
     mapping.triangulation.random_seed = SEED
     mapping.extract_colors = False
@@ -131,6 +138,7 @@ def run_colmap(images: Sequence[str | os.PathLike[str]], *,
                image_size: tuple[int, int] | None = None,
                use_exif: bool = False,
                mapper_overrides: dict[str, Any] | None = None,
+               num_threads: int = 1,
                workdir: str | os.PathLike[str] | None = None) -> ColmapResult:
     """Run COLMAP's SIFT extraction, exhaustive matching and incremental mapping on ``images``
     with one shared SIMPLE_RADIAL camera, in a temporary directory.
@@ -146,6 +154,8 @@ def run_colmap(images: Sequence[str | os.PathLike[str]], *,
         default, so every start is 1.2 max(w, h) without a prior.
     mapper_overrides : attribute -> value set on ``IncrementalPipelineOptions`` (``"mapper."``
         prefix for its ``mapper`` options), for a documented option tried on a separate set.
+    num_threads : threads of every stage; 1 (default here) is reproducible, -1 is COLMAP's
+        default (all cores), for timing.
     workdir : keep the database and model there instead of a deleted temporary directory.
 
     Returns
@@ -164,14 +174,15 @@ def run_colmap(images: Sequence[str | os.PathLike[str]], *,
     if workdir is not None:
         Path(workdir).mkdir(parents=True, exist_ok=True)
         return _run(pycolmap, paths, Path(workdir), principal_point, image_size, use_exif,
-                    mapper_overrides or {})
+                    mapper_overrides or {}, num_threads)
     with tempfile.TemporaryDirectory(prefix="colmap-peer-") as tmp:
         return _run(pycolmap, paths, Path(tmp), principal_point, image_size, use_exif,
-                    mapper_overrides or {})
+                    mapper_overrides or {}, num_threads)
 
 
 def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
-         image_size: Any, use_exif: bool, overrides: dict[str, Any]) -> ColmapResult:
+         image_size: Any, use_exif: bool, overrides: dict[str, Any], num_threads: int
+         ) -> ColmapResult:
     n = len(paths)
     seconds: dict[str, float] = {}
     # The images as links in one folder, named in input order (COLMAP sorts by name).
@@ -185,7 +196,7 @@ def _run(pycolmap: Any, paths: list[Path], tmp: Path, principal_point: Any,
     db_path = tmp / "database.db"
     out = tmp / "sparse"
     out.mkdir()
-    reader, extraction, matching, verification, mapping = _single_threaded_options(pycolmap)
+    reader, extraction, matching, verification, mapping = _options(pycolmap, num_threads)
     for key, value in overrides.items():
         target = mapping
         if key.startswith("mapper."):

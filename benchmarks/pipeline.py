@@ -180,7 +180,9 @@ def accuracy(root: Path | None, quick: bool, colmap: str) -> tuple[list[dict[str
                            t.focal, "within 2 % and 3 std" if k == 16 else
                            "within 4 %" if k == 8 else "refuse, or |err| <= 3 std")
         if k == 16:
-            ring = {"selfcal": (res, dt), "colmap": col}
+            ring = {"selfcal": (res, dt), "colmap": col, "f_true": t.focal}
+            if colmap == "run":  # COLMAP's default threads (all cores), for the time only
+                ring["colmap_all_cores"] = colmap_peer.run_colmap(t.images[:k], num_threads=-1)
     mc = datasets.load_motorcycle(root)
     run("Middlebury motorcycle (rectified)", mc.images, mc.f, "DEGENERATE")
     c = datasets.load_chessboard(root)
@@ -195,13 +197,21 @@ def accuracy(root: Path | None, quick: bool, colmap: str) -> tuple[list[dict[str
     return rows, ring
 
 
+def _cv2_threads() -> int:
+    import cv2
+
+    return int(cv2.getNumThreads())
+
+
 def ring_timing(ring: dict[str, Any]) -> list[dict[str, Any]]:
     """Photos-to-K seconds on the 16-view temple ring: selfcal's whole call next to COLMAP's
     extraction + matching + mapping (issue target: selfcal no slower)."""
     if not ring:
         return []
     res, dt = ring["selfcal"]
-    rows = [{"method": "selfcal.calibrate_images (photos to K)", "stage": "whole",
+    truth = ring["f_true"]
+    rows = [{"method": f"selfcal.calibrate_images (photos to K, OpenCV threads "
+                       f"{_cv2_threads()})", "stage": "whole",
              "seconds": dt, "status": str(res.status)}]
     rows += [{"method": "selfcal.calibrate_images", "stage": k, "seconds": v, "status": ""}
              for k, v in res.timings.items()]
@@ -209,10 +219,19 @@ def ring_timing(ring: dict[str, Any]) -> list[dict[str, Any]]:
     if isinstance(col, str):
         rows.append({"method": "COLMAP", "stage": "whole", "seconds": None, "status": col})
     else:
-        rows.append({"method": "COLMAP (extraction + matching + mapping)", "stage": "whole",
-                     "seconds": col.seconds.get("total"), "status": col.status})
+        rows.append({"method": "COLMAP (extraction + matching + mapping, 1 thread)",
+                     "stage": "whole",
+                     "seconds": col.seconds.get("total"),
+                     "status": f"{col.status} {col.num_registered}/{col.num_images}"
+                               + (f", f {100 * (col.f - truth) / truth:+.2f} %" if col else "")})
         rows += [{"method": "COLMAP", "stage": k, "seconds": v, "status": ""}
                  for k, v in col.seconds.items() if k != "total"]
+    fast = ring.get("colmap_all_cores")
+    if fast is not None:
+        err = f", f {100 * (fast.f - truth) / truth:+.2f} %" if fast and truth else ""
+        rows.append({"method": "COLMAP, num_threads = -1 (its default: all cores)",
+                     "stage": "whole", "seconds": fast.seconds.get("total"),
+                     "status": f"{fast.status} {fast.num_registered}/{fast.num_images}{err}"})
     return rows
 
 
