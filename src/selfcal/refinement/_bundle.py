@@ -115,6 +115,13 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
     raise ValueError(model)  # validated by the caller
 
 
+def fixed_intrinsics(Ks: list[np.ndarray]) -> IntrinsicsModel:
+    """The model with no free intrinsic: every view's ``(fx, fy, cx, cy)`` held at ``Ks``
+    (poses and points alone are adjusted: resection, profiles at a fixed focal length)."""
+    b = np.array([[K[0, 0], K[1, 1], K[0, 2], K[1, 2]] for K in Ks], dtype=np.float64)
+    return IntrinsicsModel("fixed", (), np.zeros((len(Ks), 4, 0)), b, np.zeros(0))
+
+
 def safe_depth(z: np.ndarray) -> np.ndarray:
     """Depths bounded away from 0 (a point in a camera's focal plane, e.g. a wild outlier's
     initial triangulation, gets a huge but finite residual that the robust loss discards)."""

@@ -11,8 +11,9 @@ import numpy as np
 from scipy.special import chdtri
 
 from ..tracks import Tracks
-from ._bundle import IntrinsicsModel, Problem, covariance, solve, solve_reduced
+from ._bundle import IntrinsicsModel, Problem, covariance, solve
 from ._init import MIN_RESECTION_POINTS, homogeneous_points, rays, resect, triangulate_tracks
+from ._schur import solve_schur
 from ._two_view import TwoViewProblem, covariance_two_view, solve_two_view
 
 #: 1.4826 * median(|r|) estimates sigma of a zero-mean Gaussian (normal consistency).
@@ -326,7 +327,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
         model = IntrinsicsModel(intr.name, intr.names, intr.A, intr.b, theta)
         sub = Problem(tracks.view[act], tracks.point[act], tracks.xy[act], model, R, t, X,
                       rotation_only, scale_view)
-        fit = solve_reduced if reduced else solve
+        fit = solve_schur if reduced else solve
         sol = fit(sub, sub.x0(), loss=loss, f_scale=scale, max_nfev=max_nfev)
         nfev += sol.nfev
         converged = sol.status > 0

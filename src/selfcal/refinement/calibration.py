@@ -114,7 +114,8 @@ def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str
           max_relative_std: float, loss: str) -> Calibration:
     M = len(tracks.view)
     inliers = np.zeros(M, dtype=bool)
-    inliers[tracks.order] = out.active
+    # ``order`` maps to the caller's rows; a subset of tracks keeps the rows' relative order
+    inliers[np.argsort(np.argsort(tracks.order, kind="stable"), kind="stable")] = out.active
     if out.rotation_only:
         D = out.X / np.linalg.norm(out.X, axis=1, keepdims=True)
         points = np.where(out.points_ok[:, None], D, np.nan)
