@@ -203,9 +203,20 @@ class Tracks:
 
     def without_view(self, v: int) -> Tracks:
         """These tracks without the observations of view ``v`` (its id is kept, empty)."""
-        m = self.view != v
+        return self.select_views(np.arange(self.num_views) != v)
+
+    def select_observations(self, keep: np.ndarray) -> Tracks:
+        """These tracks with only the observations where ``keep`` (bool, (M,)) holds; view
+        and point ids are kept."""
+        m = np.asarray(keep, dtype=bool)
         return Tracks(self.view[m], self.point[m], self.xy[m], self.num_views, self.num_points,
                       self.feature[m], self.order[m], self.point_ids, self.num_inconsistent)
+
+    def select_views(self, keep: np.ndarray) -> Tracks:
+        """These tracks with only the observations of the views where ``keep`` (bool,
+        (num_views,)) holds; view and point ids are kept (:meth:`compact_views` drops the
+        empty views)."""
+        return self.select_observations(np.asarray(keep, dtype=bool)[self.view])
 
     def compact_views(self) -> tuple[Tracks, np.ndarray]:
         """These tracks with the views that have no observation removed, and the original id

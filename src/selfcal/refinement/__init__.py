@@ -4,17 +4,26 @@
   closed-form focal lengths (or a stated prior), refinement, inlier re-selection, std.
 * :func:`refine_calibration` - two or more views from tracks: intrinsics, poses, points and
   the covariance of the intrinsics (points eliminated by the Schur complement).
+* :func:`register_views` - incremental registration of many views at one assumed K.
+* :func:`focal_profile` - the profile likelihood of f around a bundle adjustment's optimum.
 * :func:`tracks_from_views` - per-view arrays (+ visibility) to the (M, 4) tracks table.
 """
 
 from .calibration import LOSSES, MODELS, refine_calibration, tracks_from_views
 from .focal_lengths import PRIOR_FOCAL_FACTOR, estimate_focal_lengths
+from .incremental import Registration, adjust_poses_and_points, register_views
+from .profile import FocalProfile, focal_profile
 
 __all__ = [
     "LOSSES",
     "MODELS",
     "PRIOR_FOCAL_FACTOR",
+    "FocalProfile",
+    "Registration",
+    "adjust_poses_and_points",
     "estimate_focal_lengths",
+    "focal_profile",
+    "register_views",
     "refine_calibration",
     "tracks_from_views",
 ]
