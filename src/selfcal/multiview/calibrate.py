@@ -1,0 +1,431 @@
+"""Self-calibration from all the views together: :func:`calibrate_views`.
+
+Pairs alone cannot calibrate the sequences people shoot most (rings, turntables, forward
+motion): each pair is near-critical, while the views together determine f. For each focal
+hypothesis (the pairs' closed forms, a prior, a sweep over the plausible fields of view) the
+views are registered incrementally at that K and bundle-adjusted with f free; the best
+reconstruction by a robust cost over every observation wins, and the profile likelihood of f
+around it decides whether f is determined (a single valley) or the motion is critical (a flat
+or multi-modal profile).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import image_center, intrinsics
+from ..refinement import (
+    FocalProfile,
+    focal_profile,
+    refine_calibration,
+    register_views,
+)
+from ..results import Calibration, Diagnostics, ResultBase, Status
+from ..tracks import Tracks
+from ..validation import as_count, as_positive, as_rng, as_vector
+from .motion import SequenceMotion, describe_motion
+
+__all__ = ["MultiViewOptions", "ViewsCalibration", "calibrate_views", "sweep_focal_lengths"]
+
+#: Pair poses at one K: ``K -> {(i, j): (R, t)}`` (e.g. from the pairs' F, ``E = K^T F K``).
+PairPosesAt = Callable[[np.ndarray], Mapping[tuple[int, int], tuple[np.ndarray, np.ndarray]]]
+
+
+#: Two reconstructions from different starts agree when their f are this close (log ratio).
+AGREEMENT = 0.02
+
+
+@dataclass(frozen=True)
+class MultiViewOptions:
+    """Choices of :func:`calibrate_views`, each with its documented default.
+
+    Attributes
+    ----------
+    sweep_fov_deg : tuple of float
+        Horizontal fields of view (degrees) tried as focal hypotheses when no other exists
+        (and always, with the others): 20 to 120 degrees covers phones, compacts, DSLRs with
+        standard lenses and action cameras.
+    registration_threshold : float
+        Reprojection error (px) within which an observation supports a pose or a point while
+        registering.
+    min_registered_views : int
+        Fewest views a reconstruction must register.
+    rounds : int
+        Registration and bundle adjustment are repeated at the refined f up to this many
+        times while they register more views.
+    max_relative_std : float
+        f is determined only if its standard deviation is at most this fraction of it.
+    bundle_max_iterations : int
+        Cap on the evaluations of each least-squares solve.
+    max_tracks : int
+        The longest this many tracks enter the bundle adjustments.
+    profile : bool
+        Compute the profile likelihood of f (it decides the critical motions; without it the
+        covariance of the optimum alone does).
+    """
+
+    sweep_fov_deg: tuple[float, ...] = (20.0, 30.0, 45.0, 65.0, 90.0, 120.0)
+    registration_threshold: float = 4.0
+    min_registered_views: int = 3
+    rounds: int = 3
+    max_relative_std: float = 0.1
+    bundle_max_iterations: int = 60
+    max_tracks: int = 1000
+    profile: bool = True
+
+    def __post_init__(self) -> None:
+        fovs = tuple(float(v) for v in self.sweep_fov_deg)
+        if not all(0.0 < v < 180.0 for v in fovs):
+            raise InputError(f"sweep_fov_deg: expected angles in (0, 180) degrees, got {fovs}")
+        for name in ("registration_threshold", "max_relative_std"):
+            as_positive(getattr(self, name), name)
+        for name in ("min_registered_views", "rounds", "bundle_max_iterations", "max_tracks"):
+            as_count(getattr(self, name), name)
+
+
+@dataclass(frozen=True)
+class ViewsCalibration(ResultBase):
+    """One focal length from all the views, with the evidence for it.
+
+    Attributes
+    ----------
+    status : Status
+        OK, or DEGENERATE (a critical motion: ``motion`` names it when it can; a flat or
+        multi-modal ``profile``), TOO_FEW_INLIERS (too few views could be registered).
+    K : (3, 3) ndarray or None
+    f, f_std : float or None
+        Focal length (px) and its standard deviation (the profile's curvature, or the
+        covariance's when larger).
+    principal_point : (cx, cy)
+        Held fixed (the given one, or the image centre).
+    registered : tuple of int
+        The views in the reconstruction.
+    unregistered : dict
+        View id -> why it could not be registered.
+    poses : tuple of (R, t)
+        Per registered view (``registered`` order), ``X_v = R X_0 + t``.
+    profile : FocalProfile or None
+    motion : SequenceMotion or None
+        The motion of the best reconstruction.
+    hypotheses : tuple of dict
+        Each focal hypothesis tried: ``f0``, ``source``, the ``f`` it converged to, the
+        ``registered`` count and the robust ``cost``.
+    rms_error : float or None
+    num_tracks : int
+    diagnostics : Diagnostics
+    """
+
+    status: Status
+    K: np.ndarray | None
+    f: float | None
+    f_std: float | None
+    principal_point: tuple[float, float]
+    registered: tuple[int, ...] = ()
+    unregistered: dict[int, str] = field(default_factory=dict)
+    poses: tuple[tuple[np.ndarray, np.ndarray], ...] = field(default=(), repr=False)
+    profile: FocalProfile | None = field(default=None, repr=False)
+    motion: SequenceMotion | None = None
+    hypotheses: tuple[dict[str, Any], ...] = field(default=(), repr=False)
+    rms_error: float | None = None
+    num_tracks: int = 0
+    diagnostics: Diagnostics = field(default_factory=Diagnostics, repr=False)
+
+    @property
+    def reason(self) -> str:
+        return self.diagnostics.message
+
+
+def sweep_focal_lengths(image_size: tuple[float, float],
+                        fov_deg: Sequence[float] = MultiViewOptions.sweep_fov_deg
+                        ) -> list[float]:
+    """Focal lengths (px) of the horizontal fields of view ``fov_deg``."""
+    w = float(image_size[0])
+    return [0.5 * w / np.tan(np.radians(v) / 2.0) for v in fov_deg]
+
+
+@dataclass
+class _Reconstruction:
+    f0: float
+    source: str
+    cal: Calibration | None
+    tracks: Tracks | None  # the tracks of the registered views (compacted ids)
+    views: np.ndarray  # their original ids
+    unregistered: dict[int, str]
+    cost: float
+    note: str = ""
+    status: Status = Status.TOO_FEW_INLIERS
+    R: np.ndarray | None = None  # rotations of the registered views (for naming the motion)
+
+    @property
+    def f(self) -> float | None:
+        return float(self.cal.K[0, 0]) if self.cal else None
+
+    def summary(self) -> dict[str, Any]:
+        return {"f0": self.f0, "source": self.source, "f": self.f,
+                "registered": int(len(self.views)) if self.cal else 0, "cost": self.cost,
+                "note": self.note}
+
+
+def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, views: np.ndarray,
+                 cal: Calibration | None, tau: float) -> float:
+    """Truncated squared reprojection error over every observation (px^2): each
+    observation of an unregistered view or an unestimated point costs ``tau^2``."""
+    M = len(tracks.view)
+    if not cal or rec_tracks is None:
+        return float(M * tau**2)
+    K = cal.K
+    P = np.asarray(cal.points)
+    R = np.stack([r for r, _ in cal.poses])
+    t = np.stack([v for _, v in cal.poses])
+    X = P[rec_tracks.point]
+    Y = np.einsum("mij,mj->mi", R[rec_tracks.view], X) + t[rec_tracks.view]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.stack([K[0, 0] * Y[:, 0] / Y[:, 2] + K[0, 2],
+                      K[1, 1] * Y[:, 1] / Y[:, 2] + K[1, 2]], 1)
+        e2 = np.sum((p - rec_tracks.xy) ** 2, axis=1)
+    e2 = np.where(np.isfinite(e2) & (Y[:, 2] > 0), e2, tau**2)
+    seen = len(rec_tracks.view)
+    return float(np.sum(np.minimum(e2, tau**2)) + (M - seen) * tau**2)
+
+
+def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float],
+                 pair_poses_at: PairPosesAt | None, opts: MultiViewOptions,
+                 gen: np.random.Generator) -> _Reconstruction:
+    """Register at ``f0``, bundle-adjust with f free, and repeat at the refined f while more
+    views register."""
+    f = f0
+    best: _Reconstruction | None = None
+    tau = opts.registration_threshold
+    for _ in range(opts.rounds):
+        K = intrinsics(f, pp)
+        known = pair_poses_at(K) if pair_poses_at is not None else None
+        reg = register_views(tracks, K, pair_poses=known, threshold=tau, rng=gen)
+        n = int(reg.registered.sum())
+        if best is not None and n <= len(best.views):
+            break
+        if n < max(opts.min_registered_views, 2):
+            note = f"only {n} views could be registered at f = {f:.0f} px"
+            rec = _Reconstruction(f0, source, None, None, np.nonzero(reg.registered)[0],
+                                  reg.unregistered, _robust_cost(tracks, None, np.array([]),
+                                                                 None, tau), note)
+            return best if best is not None else rec
+        sub, kept = tracks.select_views(reg.registered).compact_views()
+        lengths = sub.lengths
+        order = np.argsort(-lengths, kind="stable")
+        keep = np.zeros(sub.num_points, dtype=bool)
+        keep[order[:opts.max_tracks]] = True
+        keep &= lengths >= 2
+        sub = sub.select_points(keep)
+        poses = [(reg.R[v], reg.t[v]) for v in kept]
+        try:
+            cal = refine_calibration(sub, {"K": K, "poses": poses}, model="f",
+                                     motion="general",
+                                     max_iterations=opts.bundle_max_iterations)
+        except InputError as exc:
+            note = f"the bundle adjustment could not start: {exc}"
+            rec = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
+                                  _robust_cost(tracks, None, kept, None, tau), note)
+            return best if best is not None else rec
+        if not cal:
+            # the data do not pin f at this start (or the solve failed): no reconstruction,
+            # but its status and motion say why
+            rec = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
+                                  _robust_cost(tracks, None, kept, None, tau),
+                                  cal.diagnostics.message, cal.status, reg.R[kept])
+            return best if best is not None else rec
+        rec = _Reconstruction(f0, source, cal, sub, kept, reg.unregistered,
+                              _robust_cost(tracks, sub, kept, cal, tau), status=Status.OK,
+                              R=np.stack([r for r, _ in cal.poses]))
+        best = rec
+        if n == tracks.num_views:
+            break
+        f = float(cal.K[0, 0])
+    assert best is not None
+    return best
+
+
+def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
+                    image_size: tuple[float, float], *,
+                    principal_point: tuple[float, float] | None = None,
+                    focal_hypotheses: Sequence[float] = (),
+                    prior_focal: float | None = None,
+                    pair_poses_at: PairPosesAt | None = None,
+                    options: MultiViewOptions | None = None,
+                    rng: np.random.Generator | int | None = 0) -> ViewsCalibration:
+    """One shared focal length from all the views: registration and bundle adjustment per
+    focal hypothesis, and the profile likelihood of f.
+
+    Parameters
+    ----------
+    observations : Tracks, (M, 4) array or sequence of (N, 2) arrays
+        Tracks across the views (see :func:`selfcal.refinement.refine_calibration`).
+    image_size : (width, height)
+    principal_point : (cx, cy), optional
+        Held fixed (default: the image centre).
+    focal_hypotheses : sequence of float
+        Starting focal lengths (px) to try besides the sweep, e.g. the pairs' closed forms.
+    prior_focal : float, optional
+        One more hypothesis (e.g. from EXIF); it only starts a reconstruction, it does not
+        enter the cost.
+    pair_poses_at : callable, optional
+        ``K -> {(i, j): (R, t)}``: relative poses of view pairs at ``K`` (e.g. from each
+        pair's robust F through ``E = K^T F K``) for the seed of the registration.
+    options : MultiViewOptions, optional
+    rng : Generator, int or None
+        Seeds the RANSAC of the registration.
+
+    Returns
+    -------
+    ViewsCalibration
+        Truthy when the profile of f has one valley and its standard deviation is within
+        ``max_relative_std``; DEGENERATE for a critical motion (flat or multi-modal profile,
+        or a covariance that does not pin f), naming the motion when it is a pure
+        translation, a rotation about the optical axis or rotations about parallel axes;
+        TOO_FEW_INLIERS when fewer than ``min_registered_views`` views can be registered.
+
+    Raises
+    ------
+    InputError
+        Malformed observations, sizes or options.
+    """
+    opts = MultiViewOptions() if options is None else options
+    if not isinstance(opts, MultiViewOptions):
+        raise InputError(f"options: expected MultiViewOptions, got {type(opts).__name__}")
+    size = tuple(float(v) for v in as_vector(image_size, "image_size", 2))
+    if not all(np.isfinite(size)) or min(size) <= 0:
+        raise InputError(f"image_size: expected a positive (width, height), got {image_size!r}")
+    pp = image_center(size) if principal_point is None else tuple(
+        float(v) for v in as_vector(principal_point, "principal_point", 2))
+    tracks = _as_tracks(observations)
+    gen = as_rng(rng)
+    hyps: list[tuple[float, str]] = []
+    for f in focal_hypotheses:
+        hyps.append((as_positive(f, "focal_hypotheses"), "pair"))
+    if prior_focal is not None:
+        hyps.append((as_positive(prior_focal, "prior_focal"), "prior"))
+    hyps += [(f, "sweep") for f in sweep_focal_lengths(size, opts.sweep_fov_deg)]
+    hyps = _distinct(hyps)
+    recs: list[_Reconstruction] = []
+    for f0, src in hyps:
+        # a hypothesis that a previous reconstruction already converged near is not redone
+        if any(r.f is not None and abs(np.log(f0 / r.f)) < 0.05 for r in recs):
+            continue
+        recs.append(_reconstruct(tracks, f0, src, pp, pair_poses_at, opts, gen))
+        if _settled(recs, tracks.num_views):
+            break
+    summaries = tuple(r.summary() for r in recs)
+    good = [r for r in recs if r.cal]
+    notes = {"hypotheses": summaries}
+    if not good:
+        undetermined = [r for r in recs if r.status == Status.DEGENERATE and r.R is not None]
+        if undetermined:
+            r = max(undetermined, key=lambda r: len(r.views))
+            assert r.R is not None
+            motion = describe_motion(r.R)
+            named = "" if motion == SequenceMotion.GENERAL else f"{motion}: "
+            reason = (f"{named}critical motion sequence: from every focal hypothesis the "
+                      f"bundle adjustment leaves f undetermined ({r.note})")
+            return ViewsCalibration(Status.DEGENERATE, None, None, None, pp,
+                                    registered=tuple(int(v) for v in r.views),
+                                    unregistered=r.unregistered, motion=motion,
+                                    hypotheses=summaries,
+                                    diagnostics=Diagnostics(message=reason, scores=notes))
+        worst = max(recs, key=lambda r: len(r.views))
+        reason = (f"too few views could be registered in any reconstruction (at most "
+                  f"{len(worst.views)} of {tracks.num_views}; {worst.note})")
+        return ViewsCalibration(Status.TOO_FEW_INLIERS, None, None, None, pp,
+                                unregistered=worst.unregistered, hypotheses=summaries,
+                                diagnostics=Diagnostics(message=reason, scores=notes))
+    best = min(good, key=lambda r: r.cost)
+    return _decide(best, tracks, pp, opts, summaries, notes)
+
+
+def _as_tracks(observations: Any) -> Tracks:
+    """Tracks as given, from an (M, 4) table, or from per-view arrays (InputError)."""
+    if isinstance(observations, Tracks):
+        return observations
+    if isinstance(observations, np.ndarray) and observations.ndim == 2:
+        return Tracks.from_table(observations)
+    try:
+        views = list(observations)
+    except TypeError:
+        raise InputError(f"observations: expected Tracks, an (M, 4) table or per-view "
+                         f"arrays, got {type(observations).__name__}") from None
+    return Tracks.from_views(views)
+
+
+def _settled(recs: list[_Reconstruction], num_views: int) -> bool:
+    """Whether the hypotheses tried so far settle the reconstruction: one registered every
+    view, or two from different starts converged to the same f (within
+    :data:`AGREEMENT`) with the most views registered; whether f is determined there is the
+    profile's question, which looks further than the remaining starts would."""
+    ok = [r for r in recs if r.cal and r.f is not None]
+    if any(len(r.views) == num_views for r in ok):
+        return True
+    if len(ok) < 2:
+        return False
+    most = max(len(r.views) for r in ok)
+    top = [r for r in ok if len(r.views) == most]
+    return any(abs(np.log(a.f / b.f)) < AGREEMENT for k, a in enumerate(top)
+               for b in top[k + 1:])
+
+
+def _distinct(hyps: list[tuple[float, str]]) -> list[tuple[float, str]]:
+    """Hypotheses at least 5 % apart, in the given order."""
+    out: list[tuple[float, str]] = []
+    for f, s in hyps:
+        if all(abs(np.log(f / g)) >= 0.05 for g, _ in out):
+            out.append((f, s))
+    return out
+
+
+def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
+            opts: MultiViewOptions, summaries: tuple[dict[str, Any], ...],
+            notes: dict[str, Any]) -> ViewsCalibration:
+    """Accept the best reconstruction's f when its profile (or covariance) pins it."""
+    cal = best.cal
+    assert cal and best.tracks is not None
+    f = float(cal.K[0, 0])
+    sd = float((cal.std or {}).get("f", np.inf))
+    R = np.stack([r for r, _ in cal.poses])
+    motion = describe_motion(R)
+    prof = focal_profile(best.tracks, cal) if opts.profile else None
+    views = tuple(int(v) for v in best.views)
+    common = dict(principal_point=pp, registered=views, unregistered=best.unregistered,
+                  poses=tuple(cal.poses), profile=prof, motion=motion, hypotheses=summaries,
+                  rms_error=cal.rms_error, num_tracks=int(best.tracks.num_points))
+    scores = {**notes, "bundle_std": sd, "registered": views}
+    if prof is not None:
+        scores.update(profile_std=prof.f_std, profile_interval=prof.interval,
+                      profile_flat=prof.flat, profile_second_minimum=prof.second_minimum)
+    std = max(sd, prof.f_std) if prof is not None and np.isfinite(prof.f_std) else sd
+    what = (f"{len(views)} of {tracks.num_views} views registered, {best.tracks.num_points} "
+            f"tracks, RMS {cal.rms_error:.2f} px")
+    why = ""
+    if prof is not None and prof.flat:
+        why = "the profile of f is flat"
+    elif prof is not None and prof.second_minimum:
+        why = "the profile of f has a second valley as deep as the first"
+    elif prof is not None and not prof.determined:
+        why = "the profile of f does not rise on both sides of its minimum"
+    elif not np.isfinite(std) or std > opts.max_relative_std * f:
+        why = (f"f = {f:.0f} has a standard deviation of {std:.0f} px "
+               f"(> {100 * opts.max_relative_std:.0f} %)")
+    if why:
+        named = "" if motion == SequenceMotion.GENERAL else f"{motion}: "
+        reason = (f"{named}critical motion sequence, {why}, so the views do not determine f "
+                  f"({what})")
+        return ViewsCalibration(Status.DEGENERATE, None, None, None,
+                                diagnostics=Diagnostics(message=reason, scores=scores),
+                                **common)
+    K = intrinsics(f, pp)
+    reason = (f"f = {f:.1f} +- {std:.1f} px from all the views ({what}; started from "
+              f"{best.source} f0 = {best.f0:.0f} px)")
+    return ViewsCalibration(Status.OK, K, f, std, diagnostics=Diagnostics(message=reason,
+                                                                         scores=scores),
+                            **common)

@@ -1,0 +1,141 @@
+"""Multi-view self-calibration (:func:`selfcal.multiview.calibrate_views`) on seeded synthetic
+sequences: an orbit that no pair can calibrate alone, and the critical motions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from selfcal import InputError, Status
+from selfcal.geometry import rotation_about
+from selfcal.multiview import (
+    MultiViewOptions,
+    SequenceMotion,
+    calibrate_views,
+    describe_motion,
+    sweep_focal_lengths,
+)
+from selfcal.simulation import orbital_motion
+from selfcal.simulation.scene import Scene
+from selfcal.tracks import Tracks
+
+SIZE = (640, 480)
+
+
+def _tracks(scene: Scene, noise: float, seed: int) -> Tracks:
+    """Every point in every view where it is in front and inside the image, with noise."""
+    g = np.random.default_rng(seed)
+    views, vis = [], []
+    for i in range(scene.num_views):
+        Xc = scene.points @ scene.rotations[i].T + scene.translations[i]
+        K = scene.Ks[i]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = (Xc @ K.T)[:, :2] / Xc[:, 2:]
+        inside = (Xc[:, 2] > 0) & np.all((x >= 0) & (x <= np.array(SIZE) - 1), axis=1)
+        x = np.where(inside[:, None], x + noise * g.normal(size=x.shape), 0.0)
+        views.append(x)
+        vis.append(inside)
+    return Tracks.from_views(views, np.array(vis))
+
+
+def _scene(rotations, centres, rng, n=150, f=800.0) -> Scene:
+    g = np.random.default_rng(rng)
+    K = np.array([[f, 0, 319.5], [0, f, 239.5], [0, 0, 1.0]])
+    # points in front of view 0, 4 to 8 units away
+    px = g.uniform([20, 20], [620, 460], size=(n, 2))
+    z = g.uniform(4.0, 8.0, size=n)
+    X = np.linalg.solve(K, np.column_stack([px, np.ones(n)]).T).T * z[:, None]
+    Rs = tuple(np.asarray(R) for R in rotations)
+    ts = tuple(-R @ np.asarray(c) for R, c in zip(Rs, centres))
+    return Scene(points=X, Ks=(K,) * len(Rs), rotations=Rs, translations=ts, image_size=SIZE)
+
+
+def test_an_orbit_that_no_pair_calibrates_gives_f_within_one_percent():
+    scene = orbital_motion(12, 30.0, rng=3, num_points=200, focal=800.0, elevation_deg=25.0)
+    res = calibrate_views(_tracks(scene, 1.0, 3), SIZE, principal_point=tuple(scene.Ks[0][:2, 2]))
+    assert res, res.reason
+    assert abs(res.f / 800.0 - 1) < 0.01
+    assert abs(res.f - 800.0) < 3 * res.f_std
+    assert len(res.registered) == 12 and not res.unregistered
+    assert res.profile is not None and res.profile.determined
+    assert res.profile.interval[0] < res.f < res.profile.interval[1]
+
+
+def test_noise_free_orbit_is_exact():
+    scene = orbital_motion(8, 30.0, rng=5, num_points=120, focal=700.0, elevation_deg=30.0)
+    res = calibrate_views(_tracks(scene, 0.0, 5), SIZE,
+                          principal_point=tuple(scene.Ks[0][:2, 2]),
+                          options=MultiViewOptions(profile=False))
+    assert res, res.reason
+    assert abs(res.f / 700.0 - 1) < 1e-9
+
+
+def test_a_pure_translation_sequence_is_refused_as_critical():
+    centres = [np.array([0.3 * k, 0.1 * k * (-1) ** k, 0.2 * k]) for k in range(5)]
+    scene = _scene([np.eye(3)] * 5, centres, 11)
+    res = calibrate_views(_tracks(scene, 0.5, 11), SIZE)
+    assert not res and res.status == Status.DEGENERATE
+    assert res.motion == SequenceMotion.PURE_TRANSLATION
+    assert "pure translation" in res.reason and res.K is None
+
+
+def test_a_rotation_about_the_optical_axis_is_refused_as_critical():
+    Rs = [rotation_about([0.0, 0.0, 1.0], np.radians(12.0 * k)) for k in range(5)]
+    centres = [np.array([0.4 * k, -0.2 * k, 0.1 * k * (-1) ** k]) for k in range(5)]
+    res = calibrate_views(_tracks(_scene(Rs, centres, 12), 0.5, 12), SIZE)
+    assert not res and res.status == Status.DEGENERATE
+    assert res.motion == SequenceMotion.OPTICAL_AXIS_ROTATION
+    assert "optical axis" in res.reason
+
+
+@pytest.mark.parametrize("seed", [21, 22])
+def test_forward_motion_with_a_few_degrees_is_answered_within_3_sigmas_or_refused(seed):
+    g = np.random.default_rng(seed)
+    total = g.uniform(2.0, 5.0)
+    axis = g.normal(size=3)
+    Rs = [rotation_about(axis / np.linalg.norm(axis), np.radians(total * k / 5))
+          for k in range(6)]
+    centres = [np.array([0.0, 0.0, 0.5 * k]) for k in range(6)]
+    scene = _scene(Rs, centres, seed, n=200)
+    scene = Scene(points=scene.points + [0, 0, 3.0], Ks=scene.Ks, rotations=scene.rotations,
+                  translations=scene.translations, image_size=SIZE)
+    res = calibrate_views(_tracks(scene, 1.0, seed), SIZE)
+    if res:
+        assert abs(res.f - 800.0) < 3 * res.f_std
+    else:
+        assert res.status == Status.DEGENERATE and res.K is None
+
+
+def test_describe_motion_names_the_critical_classes():
+    I3 = np.eye(3)
+    assert describe_motion(np.stack([I3, I3, I3])) == SequenceMotion.PURE_TRANSLATION
+    z = np.stack([rotation_about([0, 0, 1.0], np.radians(a)) for a in (0, 10, 25)])
+    assert describe_motion(z) == SequenceMotion.OPTICAL_AXIS_ROTATION
+    y = np.stack([rotation_about([0, 1.0, 0], np.radians(a)) for a in (0, 10, 25)])
+    assert describe_motion(y) == SequenceMotion.PARALLEL_AXES
+    mixed = np.stack([I3, rotation_about([0, 1.0, 0], 0.3), rotation_about([1.0, 0, 0], 0.3)])
+    assert describe_motion(mixed) == SequenceMotion.GENERAL
+
+
+def test_sweep_covers_20_to_120_degrees():
+    fs = sweep_focal_lengths((640, 480), (20.0, 120.0))
+    assert fs[0] == pytest.approx(320 / np.tan(np.radians(10)))
+    assert fs[1] == pytest.approx(320 / np.tan(np.radians(60)))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"image_size": (0, 480)}, "image_size"),
+    ({"image_size": (640, 480), "options": "fast"}, "options"),
+    ({"image_size": (640, 480), "focal_hypotheses": [-5.0]}, "focal_hypotheses"),
+])
+def test_bad_input_is_an_input_error(kwargs, match):
+    scene = orbital_motion(4, 20.0, rng=1, num_points=30)
+    with pytest.raises(InputError, match=match):
+        calibrate_views(_tracks(scene, 0.0, 1), **kwargs)
+
+
+def test_bad_options_are_input_errors():
+    with pytest.raises(InputError, match="sweep_fov_deg"):
+        MultiViewOptions(sweep_fov_deg=(0.0,))
+    with pytest.raises(InputError, match="rounds"):
+        MultiViewOptions(rounds=0)
