@@ -128,7 +128,8 @@ def test_resolve_inputs_validation(tmp_path, rng):
 def test_select_pairs():
     assert select_pairs(3) == [(0, 1), (0, 2), (1, 2)]
     assert len(select_pairs(10)) == 45
-    many = select_pairs(20)
+    assert len(select_pairs(20)) == 190  # unordered photos: every pair up to 20 images
+    many = select_pairs(21)
     assert all(0 < j - i <= 3 for i, j in many)
     assert len(select_pairs(5, sequential=True)) == 4 + 3 + 2
 

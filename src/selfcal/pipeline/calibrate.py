@@ -31,6 +31,7 @@ import numpy as np
 from ..degeneracy import count_kruppa_constraints
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
+from ..multiview import MultiViewOptions, calibrate_views, sweep_focal_lengths
 from ..refinement import refine_calibration
 from ..results import Calibration, Diagnostics, Status
 from ..rotation import calibrate_rotating
@@ -84,7 +85,8 @@ class CalibrationOptions:
         the features: it is scaled up with the downscaling).
     all_pairs_up_to : int
         With more images than this, only pairs at most ``pair_window`` apart are matched
-        (and always so for a video's frames).
+        (and always so for a video's frames); up to it, every pair is matched, so that unordered
+        photos of a ring or a walk-around find the views that overlap.
     pair_window : int
     prior_relative_std : float
         Relative std of a focal prior when it enters the fusion.
@@ -123,7 +125,7 @@ class CalibrationOptions:
     max_side: int | None = DEFAULT_MAX_SIDE
     refine: bool = True
     two_view: TwoViewOptions = field(default_factory=TwoViewOptions)
-    all_pairs_up_to: int = 10
+    all_pairs_up_to: int = 20
     pair_window: int = 3
     prior_relative_std: float = 0.2
     assumed_principal_point_std: float = 0.03
@@ -158,7 +160,7 @@ class CalibrationOptions:
             _prior(self.prior_focal, [])
 
 
-def select_pairs(num_images: int, *, sequential: bool = False, all_pairs_up_to: int = 10,
+def select_pairs(num_images: int, *, sequential: bool = False, all_pairs_up_to: int = 20,
                  window: int = 3) -> list[tuple[int, int]]:
     """Image pairs to match: all of them up to ``all_pairs_up_to`` images, else those at most
     ``window`` apart in index order (videos and ordered captures)."""
@@ -460,6 +462,15 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
     with_parallax = [p for p in pairs if p.geometry.has_parallax]
     common["scores"]["informative_fraction"] = (len(general) / len(with_parallax)
                                                 if with_parallax else 0.0)
+    rotation_only = not general and any(
+        p.used and p.geometry.configuration == Configuration.PURE_ROTATION for p in pairs)
+    if shared and len(views) >= 3 and not rotation_only and (not general or not _enough_evidence(
+            len(general), len(with_parallax), opts)):
+        # no pair can tell (a ring, a turntable, forward motion), or too few to trust: the
+        # views together may
+        multi = _calibrate_multiview(pairs, features, pp, prior, opts, common, t_start)
+        if multi is not None:
+            return multi
     if general and not _enough_evidence(len(general), len(with_parallax), opts):
         timings["total"] = time.perf_counter() - t_start
         reason = (f"too little evidence: only {len(general)} of the {len(with_parallax)} pairs "
@@ -480,6 +491,87 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
         return _fail(status, reason, common)
     return _calibrate_general(general, pairs, features, views, pp, estimate_pp, prior, opts,
                               common, t_start)
+
+
+def _general_pairs(pairs: list[ImagePair]) -> list[ImagePair]:
+    """The matched pairs whose geometry is a general F (parallax, no plane): what a
+    multi-view reconstruction is built from, whether or not the pair informs K alone."""
+    return [p for p in pairs if p.geometry.configuration == Configuration.GENERAL
+            and p.geometry.F is not None and p.index1 is not None and p.index2 is not None
+            and p.geometry.model_inliers() is not None]
+
+
+def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
+                         pp: tuple[float, float], prior: float | None,
+                         opts: CalibrationOptions, common: dict[str, Any], t_start: float
+                         ) -> ImageCalibration | None:
+    """K from all the views (:func:`selfcal.multiview.calibrate_views`) when the pairs alone
+    cannot tell; None when there is nothing to reconstruct from (the pairs' own reasons are
+    then reported)."""
+    timings = common["timings"]
+    scores = common["scores"]
+    size = common["image_size"]
+    usable = _general_pairs(pairs)
+    if len(usable) < 2:
+        return None
+    pm = []
+    for p in usable:
+        mask = p.geometry.model_inliers()
+        pm.append((p.i, p.j, p.index1[mask], p.index2[mask]))
+    tracks = build_tracks([f.points for f in features], pm)
+    if tracks.num_points < 20:
+        return None
+    sweep = sweep_focal_lengths(size)
+    lo, hi = min(sweep) / 1.5, max(sweep) * 1.5
+    pair_f = [r.f for r in (p.report for p in usable)
+              if r.f is not None and np.isfinite(r.f) and lo <= r.f <= hi]
+    hyps = [float(np.median(pair_f))] if pair_f else []
+
+    def poses_at(K: np.ndarray) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
+        out = {}
+        for p in usable:
+            g = p.geometry.with_pose(K, K)
+            if g.R is not None and g.t is not None:
+                out[(p.i, p.j)] = (g.R, g.t)
+        return out
+
+    t = time.perf_counter()
+    res = calibrate_views(tracks, size, principal_point=pp, focal_hypotheses=hyps,
+                          prior_focal=prior, pair_poses_at=poses_at,
+                          options=MultiViewOptions(
+                              bundle_max_iterations=opts.bundle_max_iterations),
+                          rng=0)
+    timings["multiview"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t_start
+    scores["multiview"] = {"status": str(res.status), "message": res.reason,
+                           "hypotheses": list(res.hypotheses),
+                           "registered": list(res.registered),
+                           "unregistered": {str(k): v for k, v in res.unregistered.items()},
+                           "motion": None if res.motion is None else str(res.motion)}
+    profile = None if res.profile is None else tuple(
+        (float(a), float(b)) for a, b in res.profile.as_list())
+    if res.status == Status.TOO_FEW_INLIERS:
+        return None
+    if not res:
+        out = _fail(Status.DEGENERATE, res.reason, common)
+        return dataclasses.replace(out, focal_profile=profile)
+    assert res.f is not None and res.f_std is not None
+    # an assumed image-centre principal point is a model error the covariance ignores
+    sens = 0.0
+    if pp == image_center(size):
+        sens = _pp_sensitivity(pairs, pp, opts.assumed_principal_point_std * max(size), True)
+    std = float(np.hypot(res.f_std, sens))
+    scores["principal_point_sensitivity"] = sens
+    method = "multi-view bundle adjustment (focal hypotheses, profile likelihood)"
+    reason = res.reason.replace(f"+- {res.f_std:.1f} px", f"+- {std:.1f} px")
+    if res.unregistered:
+        reason += f"; {len(res.unregistered)} view(s) not registered"
+    sc = common.pop("scores")
+    return ImageCalibration(status=Status.OK, K=res.K, f=res.f, f_std=std, reason=reason,
+                            method=method, field_of_view_deg=field_of_view(res.f, size),
+                            num_tracks=res.num_tracks, rms_error=res.rms_error,
+                            focal_profile=profile,
+                            diagnostics=Diagnostics(message=reason, scores=sc), **common)
 
 
 def _enough_evidence(num_informative: int, num_with_parallax: int,

@@ -26,6 +26,7 @@ from ..kruppa import classify_motion
 from ..refinement import estimate_focal_lengths
 from ..results import Diagnostics, FocalResult, Status, to_jsonable
 from ..twoview import Configuration, TwoViewGeometry, TwoViewOptions, estimate_two_view_geometry
+from ..validation import as_rng
 
 __all__ = [
     "ImagePair",
@@ -391,7 +392,7 @@ def analyze_pair(i: int, j: int, x1: np.ndarray, x2: np.ndarray, *,
                  principal_point: tuple[float, float] | None = None,
                  shared_focal: bool = True, options: TwoViewOptions | None = None,
                  index1: np.ndarray | None = None, index2: np.ndarray | None = None,
-                 rng: np.random.Generator | None = None) -> ImagePair:
+                 rng: np.random.Generator | int | None = None) -> ImagePair:
     """Analyse one pair of matched images: its geometry once, then its focal length.
 
     :func:`~selfcal.twoview.estimate_two_view_geometry` (``options`` hold every threshold)
@@ -411,13 +412,14 @@ def analyze_pair(i: int, j: int, x1: np.ndarray, x2: np.ndarray, *,
     options : TwoViewOptions, optional
     index1, index2 : (N,) int arrays, optional
         Feature indices of the matches (kept for the tracks).
-    rng : numpy Generator
+    rng : Generator, int or None
+        Seeds the robust estimators and the bootstrap (None: seed 0, reproducible).
 
     Returns
     -------
     ImagePair
     """
-    rng = np.random.default_rng(0) if rng is None else rng
+    rng = as_rng(0 if rng is None else rng)
     geometry = estimate_two_view_geometry(x1, x2, image_size=image_size,
                                           principal_point=principal_point, options=options,
                                           rng=rng)

@@ -20,7 +20,8 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
     bottom, labelled with their configuration), the final estimate as a band of +- 1 std, and the
     ground truth when given. Right: matches and F-inliers per pair. The format follows the
     file's extension (PNG when it has none matplotlib knows); the file is written
-    atomically.
+    atomically. With a multi-view result, an inset draws the profile likelihood of f (the
+    reprojection cost re-minimised at each fixed f, above its minimum).
 
     Raises
     ------
@@ -71,7 +72,20 @@ def plot_calibration(result: ImageCalibration, path: str | Path,
              color="tab:orange")
     ax2.set_xlabel("count")
     ax2.legend(fontsize=8)
-    fig.tight_layout()
+    if result.focal_profile:
+        # the profile likelihood of f: where the views pin it, and how sharply
+        prof = np.array(result.focal_profile, dtype=np.float64)
+        inset = fig.add_axes((0.08, 0.62, 0.28, 0.25))
+        d = prof[:, 1] - prof[:, 1].min()
+        inset.plot(prof[:, 0], d, "o-", ms=3, color="tab:purple")
+        inset.set_yscale("symlog", linthresh=max(float(np.median(d[d > 0])) if
+                                                  np.any(d > 0) else 1.0, 1e-9) / 10)
+        inset.set_xlabel("f (px)", fontsize=7)
+        inset.set_ylabel("cost - min (px^2)", fontsize=7)
+        inset.set_title("profile of f", fontsize=8)
+        inset.tick_params(labelsize=6)
+    else:
+        fig.tight_layout()
     out = Path(path)
     fmt = out.suffix.lstrip(".").lower()
     if fmt not in fig.canvas.get_supported_filetypes():

@@ -67,6 +67,11 @@ class ImageCalibration(ResultBase):
     prior_focal_source : str
         Where the prior came from (``""``, ``"user"``, ``"exif"``).
     Ks, f_per_image, f_std_per_image : per-image values (varying focal), else None.
+    focal_profile : tuple of (f, cost) or None
+        The profile likelihood of f from the multi-view reconstruction
+        (:func:`selfcal.refinement.focal_profile`): the reprojection cost (px^2) re-minimised
+        over the poses and points at each fixed f. A single valley means f is determined; a
+        flat or multi-modal one a critical motion.
     num_tracks : number of multi-view tracks used by the refinement (0 if not refined).
     rms_error : reprojection RMS of the refinement in px, or None.
     timings : seconds per stage.
@@ -98,6 +103,7 @@ class ImageCalibration(ResultBase):
     f_std_per_image: tuple[float, ...] | None = None
     num_tracks: int = 0
     rms_error: float | None = None
+    focal_profile: tuple[tuple[float, float], ...] | None = None
     timings: Mapping[str, float] = field(default_factory=dict)
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
 
