@@ -299,8 +299,8 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
                   loss_scale: float | None, inlier_threshold: float | None, max_nfev: int,
                   min_observations: int, reduced: bool = False) -> Outcome | str:
     """Bundle adjustment over tracks with per-observation inlier re-selection: the full
-    problem (sparse Jacobian) or, with ``reduced``, the points eliminated by variable
-    projection (:class:`~._bundle.ReducedTracks`)."""
+    problem (sparse Jacobian) or, with ``reduced``, the points eliminated by the Schur
+    complement (:func:`~._schur.solve_schur`)."""
     N = tracks.num_points
     M = len(tracks.view)
     act = np.ones(M, dtype=bool)

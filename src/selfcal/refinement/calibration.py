@@ -241,8 +241,9 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         ``"sparse"``: the full problem with its sparse Jacobian (exact trust-region steps on
         the dense Jacobian up to 250 parameters, LSMR beyond). ``"reduced"``: the points
         eliminated, for two views in closed form (each correspondence's signed distance to
-        the epipolar variety), for more views by variable projection (points re-estimated
-        for every camera update); the same minimum and the same covariance. ``"auto"``:
+        the epipolar variety), for more views by Levenberg-Marquardt on the reduced camera
+        system (each point's block eliminated by the Schur complement, one Gauss-Newton
+        iteration on the points after each step); the same minimum and the same covariance. ``"auto"``:
         reduced for two views in general motion and for problems above 250 parameters,
         sparse otherwise.
     max_relative_std : float
