@@ -36,6 +36,12 @@ __all__ = ["MultiViewOptions", "ViewsCalibration", "calibrate_views", "sweep_foc
 PairPosesAt = Callable[[np.ndarray], Mapping[tuple[int, int], tuple[np.ndarray, np.ndarray]]]
 
 
+#: The registration rounds adjust 1 / this of the tracks (the longest).
+QUICK_TRACKS_FRACTION = 4
+#: A reconstruction that registers this fraction of the views settles the search: further
+#: starts are for when the registration fails, and the profile of f (over f / 1.42 to
+#: f * 1.42) looks for a second valley near it.
+SETTLED_FRACTION = 0.75
 #: Two reconstructions from different starts agree when their f are this close (log ratio).
 AGREEMENT = 0.02
 
@@ -193,60 +199,85 @@ def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, views: np.ndarray,
     return float(np.sum(np.minimum(e2, tau**2)) + (M - seen) * tau**2)
 
 
+def _adjust(tracks: Tracks, registered: np.ndarray, K: np.ndarray,
+            poses: Sequence[tuple[np.ndarray, np.ndarray]] | None, R: np.ndarray | None,
+            t: np.ndarray | None, num_tracks: int, iterations: int
+            ) -> tuple[Tracks, np.ndarray, Calibration]:
+    """Bundle adjustment (f free) of the registered views over their ``num_tracks`` longest
+    tracks, from ``poses`` (one per registered view) or the registration's ``R``, ``t``."""
+    sub, kept = tracks.select_views(registered).compact_views()
+    lengths = sub.lengths
+    keep = np.zeros(sub.num_points, dtype=bool)
+    keep[np.argsort(-lengths, kind="stable")[:num_tracks]] = True
+    sub = sub.select_points(keep & (lengths >= 2))
+    if poses is None:
+        assert R is not None and t is not None
+        poses = [(R[v], t[v]) for v in kept]
+    cal = refine_calibration(sub, {"K": K, "poses": list(poses)}, model="f", motion="general",
+                             max_iterations=iterations)
+    return sub, kept, cal
+
+
 def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float],
                  pair_poses_at: PairPosesAt | None, opts: MultiViewOptions,
                  gen: np.random.Generator) -> _Reconstruction:
-    """Register at ``f0``, bundle-adjust with f free, and repeat at the refined f while more
-    views register."""
+    """Register at ``f0`` and bundle-adjust with f free, repeated at the refined f while more
+    views register (on :data:`QUICK_TRACKS_FRACTION` of the tracks: the rounds only move f
+    and the poses near the optimum), then the full adjustment from the best round."""
     f = f0
-    best: _Reconstruction | None = None
     tau = opts.registration_threshold
+    quick = max(opts.max_tracks // QUICK_TRACKS_FRACTION, 100)
+    best: tuple[np.ndarray, Calibration, dict[int, str]] | None = None
+    failure: _Reconstruction | None = None
     for _ in range(opts.rounds):
         K = intrinsics(f, pp)
         known = pair_poses_at(K) if pair_poses_at is not None else None
         reg = register_views(tracks, K, pair_poses=known, threshold=tau, rng=gen)
         n = int(reg.registered.sum())
-        if best is not None and n <= len(best.views):
+        if best is not None and n <= int(best[0].sum()):
             break
+        kept = np.nonzero(reg.registered)[0]
         if n < max(opts.min_registered_views, 2):
-            note = f"only {n} views could be registered at f = {f:.0f} px"
-            rec = _Reconstruction(f0, source, None, None, np.nonzero(reg.registered)[0],
-                                  reg.unregistered, _robust_cost(tracks, None, np.array([]),
-                                                                 None, tau), note)
-            return best if best is not None else rec
-        sub, kept = tracks.select_views(reg.registered).compact_views()
-        lengths = sub.lengths
-        order = np.argsort(-lengths, kind="stable")
-        keep = np.zeros(sub.num_points, dtype=bool)
-        keep[order[:opts.max_tracks]] = True
-        keep &= lengths >= 2
-        sub = sub.select_points(keep)
-        poses = [(reg.R[v], reg.t[v]) for v in kept]
+            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
+                                      _robust_cost(tracks, None, kept, None, tau),
+                                      f"only {n} views could be registered at f = {f:.0f} px")
+            break
         try:
-            cal = refine_calibration(sub, {"K": K, "poses": poses}, model="f",
-                                     motion="general",
-                                     max_iterations=opts.bundle_max_iterations)
+            _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t, quick,
+                                max(opts.bundle_max_iterations // 2, 10))
+            if not cal:  # the quick adjustment is not the judge: the full one is
+                _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t,
+                                    opts.max_tracks, opts.bundle_max_iterations)
         except InputError as exc:
-            note = f"the bundle adjustment could not start: {exc}"
-            rec = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                  _robust_cost(tracks, None, kept, None, tau), note)
-            return best if best is not None else rec
+            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
+                                      _robust_cost(tracks, None, kept, None, tau),
+                                      f"the bundle adjustment could not start: {exc}")
+            break
         if not cal:
             # the data do not pin f at this start (or the solve failed): no reconstruction,
             # but its status and motion say why
-            rec = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                  _robust_cost(tracks, None, kept, None, tau),
-                                  cal.diagnostics.message, cal.status, reg.R[kept])
-            return best if best is not None else rec
-        rec = _Reconstruction(f0, source, cal, sub, kept, reg.unregistered,
-                              _robust_cost(tracks, sub, kept, cal, tau), status=Status.OK,
-                              R=np.stack([r for r, _ in cal.poses]))
-        best = rec
+            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
+                                      _robust_cost(tracks, None, kept, None, tau),
+                                      cal.diagnostics.message, cal.status, reg.R[kept])
+            break
+        best = (reg.registered.copy(), cal, reg.unregistered)
         if n == tracks.num_views:
             break
         f = float(cal.K[0, 0])
-    assert best is not None
-    return best
+    if best is None:
+        assert failure is not None
+        return failure
+    registered, cal, unregistered = best
+    sub, kept, full = _adjust(tracks, registered, cal.K, cal.poses, None, None,
+                              opts.max_tracks, opts.bundle_max_iterations)
+    if not full:
+        return _Reconstruction(f0, source, None, None, kept, unregistered,
+                               _robust_cost(tracks, None, kept, None, tau),
+                               full.diagnostics.message, full.status,
+                               np.stack([r for r, _ in cal.poses]))
+    return _Reconstruction(f0, source, full, sub, kept, unregistered,
+                           _robust_cost(tracks, sub, kept, full, tau), status=Status.OK,
+                           R=np.stack([r for r, _ in full.poses]))
 
 
 def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
@@ -360,12 +391,13 @@ def _as_tracks(observations: Any) -> Tracks:
 
 
 def _settled(recs: list[_Reconstruction], num_views: int) -> bool:
-    """Whether the hypotheses tried so far settle the reconstruction: one registered every
-    view, or two from different starts converged to the same f (within
-    :data:`AGREEMENT`) with the most views registered; whether f is determined there is the
-    profile's question, which looks further than the remaining starts would."""
+    """Whether the hypotheses tried so far settle the reconstruction: one registered
+    :data:`SETTLED_FRACTION` of the views (a start from far off registers few), or two
+    from different starts converged to the same f (within :data:`AGREEMENT`) with the
+    most views registered. Whether f is determined there is the profile's question, which
+    looks further than the remaining starts would."""
     ok = [r for r in recs if r.cal and r.f is not None]
-    if any(len(r.views) == num_views for r in ok):
+    if any(len(r.views) >= SETTLED_FRACTION * num_views for r in ok):
         return True
     if len(ok) < 2:
         return False

@@ -243,7 +243,8 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         eliminated, for two views in closed form (each correspondence's signed distance to
         the epipolar variety), for more views by Levenberg-Marquardt on the reduced camera
         system (each point's block eliminated by the Schur complement, one Gauss-Newton
-        iteration on the points after each step); the same minimum and the same covariance. ``"auto"``:
+        iteration on the points after each step); the same minimum and the same
+        covariance. ``"auto"``:
         reduced for two views in general motion and for problems above 250 parameters,
         sparse otherwise.
     max_relative_std : float

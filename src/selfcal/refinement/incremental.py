@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse
+from scipy.sparse.csgraph import connected_components
 
 from ..tracks import Tracks
 from ._bundle import Problem, fixed_intrinsics
@@ -141,13 +143,27 @@ def _pnp(K: np.ndarray, X: np.ndarray, xy: np.ndarray, threshold: float,
     return R, tvec.ravel()
 
 
+def _largest_component(adjacent: np.ndarray) -> np.ndarray:
+    """Mask of the views in the largest connected component (most views, then most edges)
+    of the view graph ``adjacent`` (V, V) bool."""
+    n_comp, labels = connected_components(scipy.sparse.csr_matrix(adjacent), directed=False)
+    sizes = np.bincount(labels, minlength=n_comp)
+    edges = np.array([adjacent[np.ix_(labels == c, labels == c)].sum() for c in range(n_comp)])
+    best = max(range(n_comp), key=lambda c: (sizes[c], edges[c]))
+    return labels == best
+
+
 def _seed_pair(tracks: Tracks, K: np.ndarray, shared: np.ndarray, known: PairPoses
                ) -> tuple[int, int, np.ndarray, np.ndarray] | None:
     """The pair to start from: of the :data:`SEED_CANDIDATES` pairs sharing most points, the
     one with the most points times their median triangulation angle (capped at
     :data:`SEED_ANGLE_DEG`): many points and a baseline."""
     iu, ju = np.triu_indices(len(shared), 1)
-    counts = shared[iu, ju]
+    counts = shared[iu, ju].copy()
+    # only pairs in the largest connected part of the view graph: a seed cut off from the
+    # other views registers nothing more
+    part = _largest_component(shared >= MIN_REGISTRATION_POINTS)
+    counts[~(part[iu] & part[ju])] = 0
     best, best_score = None, 0.0
     for k in np.argsort(-counts, kind="stable")[:SEED_CANDIDATES]:
         a, b = int(iu[k]), int(ju[k])
