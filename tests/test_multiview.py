@@ -139,3 +139,23 @@ def test_bad_options_are_input_errors():
         MultiViewOptions(sweep_fov_deg=(0.0,))
     with pytest.raises(InputError, match="rounds"):
         MultiViewOptions(rounds=0)
+
+
+@pytest.mark.slow
+def test_the_reported_std_covers_the_error_over_200_seeded_orbits():
+    """z = (f - f_true) / f_std over 200 seeded 6-view orbits (f 500-1200 px, elevation
+    15-40 degrees, 15-35 degrees apart, 60 points, 1 px noise): its std is within 0.8-1.25
+    and every sequence is answered."""
+    zs = []
+    for seed in range(200):
+        g = np.random.default_rng(1000 + seed)
+        f = g.uniform(500, 1200)
+        elevation, step = g.uniform(15, 40), g.uniform(15, 35)
+        scene = orbital_motion(6, step, rng=seed, num_points=60, focal=f,
+                               elevation_deg=elevation)
+        res = calibrate_views(_tracks(scene, 1.0, seed), SIZE,
+                              principal_point=tuple(scene.Ks[0][:2, 2]))
+        assert res, (seed, res.reason)
+        zs.append((res.f - f) / res.f_std)
+    assert 0.8 <= float(np.std(zs)) <= 1.25
+    assert abs(float(np.mean(zs))) < 0.25

@@ -32,7 +32,7 @@ from ..degeneracy import count_kruppa_constraints
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
 from ..multiview import MultiViewOptions, calibrate_views, sweep_focal_lengths
-from ..refinement import refine_calibration
+from ..refinement import focal_profile, refine_calibration
 from ..results import Calibration, Diagnostics, Status
 from ..rotation import calibrate_rotating
 from ..threads import limit_threads
@@ -270,6 +270,13 @@ def _pair_poses(pairs: list[ImagePair], K0s: np.ndarray, kept: np.ndarray
     return out
 
 
+def _bundle_tracks(tracks: Tracks, options: CalibrationOptions) -> tuple[Tracks, np.ndarray]:
+    """The tracks a bundle adjustment of :func:`refine_focal` uses (the longest
+    ``max_tracks``, the views without observations removed) and the image id of each view."""
+    sel = tracks.select_points(np.arange(len(tracks)) < _max_tracks(tracks, options))
+    return sel.compact_views()
+
+
 def refine_focal(tracks: Tracks, K0s: np.ndarray, options: CalibrationOptions, *,
                  model: str = "f", motion: str = "general",
                  pairs: list[ImagePair] | None = None) -> tuple[Calibration | None, list[int]]:
@@ -284,8 +291,7 @@ def refine_focal(tracks: Tracks, K0s: np.ndarray, options: CalibrationOptions, *
     :func:`selfcal.refinement.refine_calibration` (``model`` "f", "f1f2" or "f+pp") and the
     image ids of the views it covers, or ``(None, [])`` when there are too few tracks.
     """
-    sel = tracks.select_points(np.arange(len(tracks)) < _max_tracks(tracks, options))
-    sel, kept = sel.compact_views()
+    sel, kept = _bundle_tracks(tracks, options)
     if len(kept) < 2 or len(tracks) < 8:
         return None, []
     poses = _pair_poses(pairs, K0s, kept) if pairs else None
@@ -666,6 +672,7 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
     methods = sorted({r.method.split(" (")[0] for r in general_reports})
     method_all = " / ".join(methods) + (" + fusion" if len(general) > 1 else "")
     refined, pp_estimated, pp_std, num_tracks, rms = False, False, None, 0, None
+    focal_profile_list: tuple[tuple[float, float], ...] | None = None
     only_ml_pair = num_views == 2 and all(r.rescued for r in general_reports)
     if opts.refine and not only_ml_pair:
         tracks = _tracks(features, pairs)
@@ -678,6 +685,19 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
         cal, covered = refine_focal(tracks, K0s, opts, model=model, pairs=pairs)
         scores["refinement"] = _refinement_notes(cal)
         ref = _refined(cal)
+        if ref is not None and shared and cal and len(covered) >= 3:
+            # the profile likelihood of f over the same tracks: one valley, or no K
+            profile = focal_profile(_bundle_tracks(tracks, opts)[0], cal)
+            focal_profile_list = tuple((float(a), float(b)) for a, b in profile.as_list())
+            scores.update(profile_std=profile.f_std, profile_interval=profile.interval)
+            if profile.flat or profile.second_minimum:
+                timings["total"] = time.perf_counter() - t_start
+                why = "flat" if profile.flat else "has a second valley as deep as the first"
+                reason = (f"critical motion sequence: the profile likelihood of f over all "
+                          f"the views {why}, so the views do not determine f (the pairs "
+                          f"gave {f_views[0]:.0f} px)")
+                out = _fail(Status.DEGENERATE, reason, common)
+                return dataclasses.replace(out, focal_profile=focal_profile_list)
         if ref is not None:
             refined = True
             num_tracks = min(len(tracks), _max_tracks(tracks, opts))
@@ -759,6 +779,7 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                             principal_point_std=pp_std,
                             field_of_view_deg=field_of_view(f_ref, size),
                             num_tracks=num_tracks, rms_error=rms,
+                            focal_profile=focal_profile_list,
                             diagnostics=Diagnostics(message=reason, scores=sc),
                             **common, **extra)
 
