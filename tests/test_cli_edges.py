@@ -138,19 +138,24 @@ def test_example_writes_every_output_that_opencv_and_colmap_read(tmp_path):
     K = np.array(result["K"])
     fs = cv2.FileStorage(str(files["--opencv"]), cv2.FILE_STORAGE_READ)
     np.testing.assert_allclose(fs.getNode("camera_matrix").mat(), K, rtol=1e-12)
-    np.testing.assert_array_equal(fs.getNode("distortion_coefficients").mat(),
-                                  np.zeros((1, 5)))
+    dist = result["distortion"]  # (k1[, k2]) on the normalized radius, OpenCV's k1, k2
+    assert result["camera_model"] in ("SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL")
+    assert len(dist) == {"SIMPLE_PINHOLE": 0, "SIMPLE_RADIAL": 1, "RADIAL": 2}[
+        result["camera_model"]]
+    np.testing.assert_allclose(fs.getNode("distortion_coefficients").mat(),
+                               [list(dist) + [0.0] * (5 - len(dist))], rtol=1e-12)
     assert (fs.getNode("image_width").real(), fs.getNode("image_height").real()) == (512, 384)
     fs.release()
     # COLMAP: the centre of the top-left pixel is (0.5, 0.5), selfcal's is (0, 0)
     f, cx, cy = K[0, 0], K[0, 2] + 0.5, K[1, 2] + 0.5
     line = files["--colmap"].read_text().splitlines()[-1].split()
-    assert line[:4] == ["1", "SIMPLE_PINHOLE", "512", "384"]
-    np.testing.assert_allclose([float(v) for v in line[4:]], [f, cx, cy], atol=1e-6)
-    m = re.search(r"--ImageReader\.camera_model SIMPLE_PINHOLE "
-                  r"--ImageReader\.camera_params (\S+),(\S+),(\S+)$", r.stdout, re.M)
+    assert line[:4] == ["1", result["camera_model"], "512", "384"]
+    np.testing.assert_allclose([float(v) for v in line[4:]], [f, cx, cy, *dist], atol=1e-6)
+    m = re.search(r"--ImageReader\.camera_model " + result["camera_model"] +
+                  r" --ImageReader\.camera_params (\S+)$", r.stdout, re.M)
     assert m, r.stdout
-    np.testing.assert_allclose([float(v) for v in m.groups()], [f, cx, cy], rtol=1e-5)
+    np.testing.assert_allclose([float(v) for v in m.group(1).split(",")], [f, cx, cy, *dist],
+                               rtol=1e-5, atol=1e-6)
     assert files["--plot"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     mode = plain_file_mode(tmp_path)  # written like any file, not with a temp file's 0600
     assert all(stat.S_IMODE(p.stat().st_mode) == mode for p in files.values())
@@ -167,7 +172,7 @@ def test_closed_stdout_exits_quietly_and_still_writes_the_files(tmp_path):
     _, err = p.communicate(timeout=TIMEOUT)
     assert p.returncode == 128 + signal.SIGPIPE
     assert err == b""  # neither "Broken pipe" nor a traceback
-    assert colmap.read_text().splitlines()[-1].startswith("1 SIMPLE_PINHOLE 512 384 ")
+    assert colmap.read_text().splitlines()[-1].split()[2:4] == ["512", "384"]
     assert "camera_matrix" in opencv.read_text()
 
 

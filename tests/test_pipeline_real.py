@@ -95,7 +95,8 @@ def test_cli_calibrate_on_the_bundled_example(tmp_path, capsys):
     err = data["ground_truth"]["focal_relative_error"]
     assert abs(err) < FOCAL_TOLERANCE
     line = [ln for ln in colmap.read_text().splitlines() if not ln.startswith("#")][0].split()
-    assert line[1] == "SIMPLE_PINHOLE" and line[2:4] == ["512", "384"]
+    assert line[1] == data["camera_model"] and line[2:4] == ["512", "384"]
+    assert [float(v) for v in line[7:]] == pytest.approx(data["distortion"], abs=1e-6)
     assert float(line[4]) == pytest.approx(data["f"], rel=1e-6)
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -83,6 +83,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prior-focal", type=_prior, default=None, metavar="PX | exif",
                    help="a prior focal length in px, or 'exif' (from EXIF focal length and "
                         "sensor size); a prior, never a substitute for a failed estimate")
+    p.add_argument("--camera-model", default="auto",
+                   choices=("auto", "SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"),
+                   help="camera model (COLMAP's names): 'auto' (default) keeps the radial "
+                        "distortion terms the views determine")
     p.add_argument("--max-frames", type=integer_at_least(2), default=20, metavar="N",
                    help="at most N key frames from a video (default 20)")
     p.add_argument("--json", metavar="PATH", default=None,
@@ -116,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
     example = not args.inputs
     options = CalibrationOptions(shared_focal=args.shared_focal,
                                  principal_point=args.principal_point,
-                                 prior_focal=args.prior_focal, max_frames=args.max_frames)
+                                 prior_focal=args.prior_focal, max_frames=args.max_frames,
+                                 camera_model=args.camera_model)
     result = calibrate_images(args.inputs or None, options, progress=progress, rng=args.seed)
     truth = None
     if example:

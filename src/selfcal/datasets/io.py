@@ -348,9 +348,9 @@ def _image_size(image_size: Sequence[float]) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def colmap_camera(K: np.ndarray, *, model: str = "auto", pixel_centers: bool = False
-                  ) -> tuple[str, list[float]]:
-    """COLMAP's camera model and parameters for a pinhole K.
+def colmap_camera(K: np.ndarray, *, model: str = "auto", pixel_centers: bool = False,
+                  distortion: Sequence[float] = ()) -> tuple[str, list[float]]:
+    """COLMAP's camera model and parameters for a K (and radial distortion).
 
     Parameters
     ----------
@@ -362,6 +362,10 @@ def colmap_camera(K: np.ndarray, *, model: str = "auto", pixel_centers: bool = F
     pixel_centers : bool
         Add 0.5 px to the principal point: COLMAP puts the centre of the top-left pixel at
         (0.5, 0.5), selfcal and OpenCV at (0, 0).
+    distortion : sequence of float
+        Radial coefficients on the normalized radius: ``(k1,)`` gives ``SIMPLE_RADIAL``
+        (f, cx, cy, k1), ``(k1, k2)`` ``RADIAL`` (f, cx, cy, k1, k2); ``model`` is then
+        ignored (both need ``fx == fy``).
 
     Returns
     -------
@@ -378,6 +382,13 @@ def colmap_camera(K: np.ndarray, *, model: str = "auto", pixel_centers: bool = F
     fx, fy, cx, cy = (float(v) for v in (K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
     if pixel_centers:
         cx, cy = cx + 0.5, cy + 0.5
+    k = [float(v) for v in distortion]
+    if k:
+        if len(k) > 2 or not all(np.isfinite(k)):
+            raise InputError(f"distortion: expected (k1,) or (k1, k2), finite, got {k}")
+        if abs(fx - fy) > 1e-9 * fx:
+            raise InputError("distortion: COLMAP's radial models have one focal length")
+        return ("SIMPLE_RADIAL" if len(k) == 1 else "RADIAL"), [fx, cx, cy, *k]
     if model == "auto":
         model = "SIMPLE_PINHOLE" if abs(fx - fy) <= 1e-9 * fx else "PINHOLE"
     if model == "SIMPLE_PINHOLE":
@@ -388,21 +399,24 @@ def colmap_camera(K: np.ndarray, *, model: str = "auto", pixel_centers: bool = F
 
 
 def colmap_camera_arguments(K: np.ndarray, *, model: str = "auto",
-                            pixel_centers: bool = True) -> str:
+                            pixel_centers: bool = True, distortion: Sequence[float] = ()
+                            ) -> str:
     """The camera as options of COLMAP's ``feature_extractor``.
 
     For example ``--ImageReader.camera_model SIMPLE_PINHOLE --ImageReader.camera_params
     565.0,256.0,192.0``; the principal point in COLMAP's convention by default (see
     :func:`colmap_camera`).
     """
-    name, params = colmap_camera(K, model=model, pixel_centers=pixel_centers)
+    name, params = colmap_camera(K, model=model, pixel_centers=pixel_centers,
+                                 distortion=distortion)
     return (f"--ImageReader.camera_model {name} "
             f"--ImageReader.camera_params {','.join(f'{v:.6g}' for v in params)}")
 
 
 def write_colmap_cameras(path: str | Path, K: np.ndarray, image_size: Sequence[int], *,
                          model: str = "auto", camera_id: int = 1,
-                         pixel_centers: bool = False) -> Path:
+                         pixel_centers: bool = False, distortion: Sequence[float] = ()
+                         ) -> Path:
     """Write a COLMAP ``cameras.txt`` with one pinhole camera per K.
 
     Parameters
@@ -420,6 +434,8 @@ def write_colmap_cameras(path: str | Path, K: np.ndarray, image_size: Sequence[i
         COLMAP id of the first camera.
     pixel_centers : bool
         Add 0.5 px to the principal point (COLMAP puts the top-left pixel centre at 0.5).
+    distortion : sequence of float
+        Radial coefficients shared by the cameras (see :func:`colmap_camera`).
 
     Returns
     -------
@@ -434,7 +450,8 @@ def write_colmap_cameras(path: str | Path, K: np.ndarray, image_size: Sequence[i
     Ks = as_matrix(K, "K", batch=True)
     Ks = Ks[None] if Ks.ndim == 2 else Ks
     w, h = _image_size(image_size)
-    rows = [colmap_camera(k, model=model, pixel_centers=pixel_centers) for k in Ks]
+    rows = [colmap_camera(k, model=model, pixel_centers=pixel_centers, distortion=distortion)
+            for k in Ks]
     lines = [
         "# Camera list with one line of data per camera:",
         "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]",
@@ -447,10 +464,13 @@ def write_colmap_cameras(path: str | Path, K: np.ndarray, image_size: Sequence[i
 
 
 def write_opencv_camera(path: str | Path, K: np.ndarray, image_size: Sequence[int], *,
-                        per_image: Sequence[np.ndarray] | None = None) -> Path:
+                        per_image: Sequence[np.ndarray] | None = None,
+                        distortion: Sequence[float] = ()) -> Path:
     """Write the camera as an OpenCV FileStorage YAML file (OpenCV's own writer).
 
-    Nodes: ``camera_matrix`` (3x3), ``distortion_coefficients`` (1x5 zeros: a pinhole),
+    Nodes: ``camera_matrix`` (3x3), ``distortion_coefficients`` (1x5, OpenCV's
+    ``(k1, k2, p1, p2, k3)``: the radial ``distortion`` ``(k1[, k2])`` on the normalized
+    radius is the same convention, zeros for a pinhole),
     ``image_width``, ``image_height``, and with ``per_image`` also ``camera_matrices``
     (3N x 3, the K of every image stacked). OpenCV and selfcal share the pixel convention
     (centre of the top-left pixel at (0, 0)), so K is written unchanged. Read it back with
@@ -474,7 +494,9 @@ def write_opencv_camera(path: str | Path, K: np.ndarray, image_size: Sequence[in
             fs.write("image_width", w)
             fs.write("image_height", h)
             fs.write("camera_matrix", K)
-            fs.write("distortion_coefficients", np.zeros((1, 5)))
+            coeffs = np.zeros((1, 5))
+            coeffs[0, :len(distortion)] = [float(v) for v in distortion][:2]
+            fs.write("distortion_coefficients", coeffs)
             if stack is not None:
                 fs.write("camera_matrices", stack)
         finally:

@@ -38,7 +38,7 @@ from ..rotation import calibrate_rotating
 from ..threads import limit_threads
 from ..tracks import Tracks, build_tracks
 from ..twoview import Configuration, TwoViewOptions
-from ..validation import as_count, as_flag, as_positive, as_rng, as_vector
+from ..validation import as_count, as_flag, as_positive, as_rng, as_vector, choice
 from ._progress import progress_bar
 from .features import DEFAULT_MAX_SIDE, Features, detect_features, match_features
 from .fusion import fuse_estimates
@@ -116,6 +116,10 @@ class CalibrationOptions:
     min_kruppa_constraints : int
         ... and when the Kruppa equations of the informative pairs give at least this many
         independent constraints on the DIAC (5 = all its degrees of freedom).
+    camera_model : {"auto", "SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"}
+        COLMAP's names. ``"auto"`` keeps the radial distortion terms the views determine
+        (:func:`select_camera_model`); a name forces that model. Applies to the bundle
+        adjustment of a shared focal length with pairs that inform K.
     """
 
     shared_focal: bool = True
@@ -137,6 +141,7 @@ class CalibrationOptions:
     min_pairs_for_evidence: int = 10
     max_principal_point_std: float = 0.01
     min_kruppa_constraints: int = 5
+    camera_model: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("shared_focal", "refine"):
@@ -155,6 +160,7 @@ class CalibrationOptions:
                      "max_principal_point_std", "min_informative_fraction"):
             as_positive(getattr(self, name), name)
         _principal_point(self.principal_point, (100, 100))  # validates the option
+        choice(self.camera_model, "camera_model", ("auto", *CAMERA_MODELS))
         if self.prior_focal is not None and not (isinstance(self.prior_focal, str)
                                                  and self.prior_focal == "exif"):
             _prior(self.prior_focal, [])
@@ -268,6 +274,60 @@ def _pair_poses(pairs: list[ImagePair], K0s: np.ndarray, kept: np.ndarray
         if g.R is not None and g.t is not None:
             out[(new_id[p.i], new_id[p.j])] = (g.R, g.t)
     return out
+
+
+#: The camera models of ``CalibrationOptions.camera_model`` (COLMAP's names) and the
+#: bundle-adjustment model of each, in the order ``"auto"`` tries them.
+CAMERA_MODELS = {"SIMPLE_PINHOLE": "f", "SIMPLE_RADIAL": "f+k1", "RADIAL": "f+k1k2"}
+#: ``"auto"`` keeps a distortion term only if it is this many standard deviations from 0 ...
+RADIAL_SIGNIFICANCE = 3.0
+
+
+def select_camera_model(tracks: Tracks, pinhole: Calibration, options: CalibrationOptions
+                        ) -> tuple[str, Calibration, list[dict[str, Any]]]:
+    """The camera model the views determine, from a pinhole bundle adjustment.
+
+    ``options.camera_model`` names one (the bundle adjustment of that model, started from
+    the pinhole's poses), or ``"auto"``: radial terms are added one at a time (k1, then k2)
+    while the new term is :data:`RADIAL_SIGNIFICANCE` standard deviations from 0 and the
+    residual sum of squares drops by more than the Bayesian information criterion's
+    penalty for one parameter (``ln m`` times the noise variance, ``m`` residuals).
+
+    Returns ``(name, calibration, notes)``: the pinhole itself when nothing is kept.
+    """
+    order = list(CAMERA_MODELS)
+    wanted = options.camera_model
+    targets = order[1:] if wanted == "auto" else [wanted]
+    current, name = pinhole, "SIMPLE_PINHOLE"
+    notes: list[dict[str, Any]] = []
+    for target in targets:
+        try:
+            cal = refine_calibration(tracks, {"K": current.K, "poses": current.poses},
+                                     model=CAMERA_MODELS[target],
+                                     max_iterations=options.bundle_max_iterations)
+        except InputError as exc:
+            notes.append({"model": target, "kept": False, "why": str(exc)})
+            break
+        if not cal:
+            notes.append({"model": target, "kept": False, "why": cal.diagnostics.message})
+            break
+        sc, cur = cal.diagnostics.scores, current.diagnostics.scores
+        term = "k1" if target == "SIMPLE_RADIAL" else "k2"
+        value, std = float(sc["parameters"][term]), float(sc["std"][term])
+        m = 2 * int(sc["num_inliers"])
+        rss_new = float(sc["sigma"]) ** 2 * int(sc["dof"])
+        # the pinhole's residuals over the same number of observations
+        rss_old = float(cur["sigma"]) ** 2 * int(sc["dof"])
+        drop = (rss_old - rss_new) / max(float(sc["sigma"]) ** 2, 1e-300)
+        keep = wanted != "auto" or (abs(value) > RADIAL_SIGNIFICANCE * std
+                                     and drop > np.log(max(m, 2)))
+        notes.append({"model": target, "kept": bool(keep), term: value, f"{term}_std": std,
+                      "chi2_drop": drop, "bic_penalty": float(np.log(max(m, 2))),
+                      "f": float(cal.K[0, 0])})
+        if not keep:
+            break
+        current, name = cal, target
+    return name, current, notes
 
 
 def _bundle_tracks(tracks: Tracks, options: CalibrationOptions) -> tuple[Tracks, np.ndarray]:
@@ -673,6 +733,9 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
     method_all = " / ".join(methods) + (" + fusion" if len(general) > 1 else "")
     refined, pp_estimated, pp_std, num_tracks, rms = False, False, None, 0, None
     focal_profile_list: tuple[tuple[float, float], ...] | None = None
+    camera_model = "SIMPLE_PINHOLE"
+    distortion: tuple[float, ...] = ()
+    distortion_std: tuple[float, ...] = ()
     only_ml_pair = num_views == 2 and all(r.rescued for r in general_reports)
     if opts.refine and not only_ml_pair:
         tracks = _tracks(features, pairs)
@@ -705,6 +768,18 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
             sd = ref.std
             if ref.note:
                 scores["notes"].append(ref.note)
+            if shared and cal and opts.camera_model != "SIMPLE_PINHOLE":
+                camera_model, chosen, model_notes = select_camera_model(
+                    _bundle_tracks(tracks, opts)[0], cal, opts)
+                scores["camera_model_selection"] = model_notes
+                if chosen is not cal:
+                    ref = _refined(chosen)
+                    assert ref is not None
+                    rms, sd = ref.rms, ref.std
+                    par = chosen.diagnostics.scores["parameters"]
+                    names = [n for n in ("k1", "k2") if n in par]
+                    distortion = tuple(float(par[n]) for n in names)
+                    distortion_std = tuple(float(sd.get(n, np.nan)) for n in names)
             if shared:
                 fr, sr = float(ref.K[0, 0]), float(sd.get("f", np.nan))
                 scores.update(refined_focal=fr, refined_std=sr)
@@ -719,6 +794,8 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                             else sv
                 scores["refined_focals"] = f_views.tolist()
             method_all += " + bundle adjustment"
+            if camera_model != "SIMPLE_PINHOLE":
+                method_all += f" ({camera_model} camera)"
             if estimate_pp and shared:
                 Fs = [p.geometry.F for p in general if p.geometry.F is not None]
                 pp_res = _estimate_principal_point(tracks, float(f_views[0]), pp, size, Fs,
@@ -779,7 +856,8 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                             principal_point_std=pp_std,
                             field_of_view_deg=field_of_view(f_ref, size),
                             num_tracks=num_tracks, rms_error=rms,
-                            focal_profile=focal_profile_list,
+                            focal_profile=focal_profile_list, camera_model=camera_model,
+                            distortion=distortion, distortion_std=distortion_std,
                             diagnostics=Diagnostics(message=reason, scores=sc),
                             **common, **extra)
 

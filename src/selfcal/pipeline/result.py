@@ -72,6 +72,13 @@ class ImageCalibration(ResultBase):
         (:func:`selfcal.refinement.focal_profile`): the reprojection cost (px^2) re-minimised
         over the poses and points at each fixed f. A single valley means f is determined; a
         flat or multi-modal one a critical motion.
+    camera_model : str
+        COLMAP's name of the camera model: ``SIMPLE_PINHOLE``, or ``SIMPLE_RADIAL`` /
+        ``RADIAL`` when the radial distortion the views determine was kept
+        (``CalibrationOptions.camera_model``).
+    distortion, distortion_std : tuple of float
+        ``(k1,)`` or ``(k1, k2)`` on the normalized radius (COLMAP's and OpenCV's convention)
+        and their standard deviations; empty for a pinhole.
     num_tracks : number of multi-view tracks used by the refinement (0 if not refined).
     rms_error : reprojection RMS of the refinement in px, or None.
     timings : seconds per stage.
@@ -104,6 +111,9 @@ class ImageCalibration(ResultBase):
     num_tracks: int = 0
     rms_error: float | None = None
     focal_profile: tuple[tuple[float, float], ...] | None = None
+    camera_model: str = "SIMPLE_PINHOLE"
+    distortion: tuple[float, ...] = ()
+    distortion_std: tuple[float, ...] = ()
     timings: Mapping[str, float] = field(default_factory=dict)
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
 
@@ -145,7 +155,7 @@ class ImageCalibration(ResultBase):
         """
         self._require_ok("COLMAP cameras")
         return write_colmap_cameras(path, np.array(self.camera_matrices), self.image_size,
-                                    pixel_centers=True)
+                                    pixel_centers=True, distortion=self.distortion)
 
     def write_opencv(self, path: str | Path) -> Path:
         """Write an OpenCV FileStorage YAML (atomically): ``camera_matrix`` (K, or the first
@@ -159,7 +169,8 @@ class ImageCalibration(ResultBase):
         """
         self._require_ok("OpenCV camera")
         assert self.K is not None
-        return write_opencv_camera(path, self.K, self.image_size, per_image=self.Ks)
+        return write_opencv_camera(path, self.K, self.image_size, per_image=self.Ks,
+                                   distortion=self.distortion)
 
     def colmap_arguments(self) -> str | None:
         """COLMAP ``feature_extractor`` options for this camera (``--ImageReader.camera_model
@@ -167,7 +178,7 @@ class ImageCalibration(ResultBase):
         None on failure or with a focal length per image."""
         if not self or self.K is None or self.Ks is not None:
             return None
-        return colmap_camera_arguments(self.K, pixel_centers=True)
+        return colmap_camera_arguments(self.K, pixel_centers=True, distortion=self.distortion)
 
     def summary(self, ground_truth: np.ndarray | None = None) -> str:
         """A readable multi-line summary (what ``selfcal calibrate`` prints).
@@ -206,6 +217,10 @@ def format_summary(result: ImageCalibration, ground_truth: np.ndarray | None = N
         cx, cy = result.principal_point
         how = "estimated" if result.principal_point_estimated else "assumed"
         lines.append(f"principal point: ({cx:.1f}, {cy:.1f}) px, {how}")
+        if result.distortion:
+            terms = ", ".join(f"k{k + 1} = {v:+.4f} +- {s:.4f}" for k, (v, s) in
+                              enumerate(zip(result.distortion, result.distortion_std)))
+            lines.append(f"camera model: {result.camera_model} ({terms})")
         if result.f_per_image is not None and result.f_std_per_image is not None:
             for k, (f, s) in enumerate(zip(result.f_per_image, result.f_std_per_image)):
                 lines.append(f"  image {k}: f = {f:.1f} +- {s:.1f} px")

@@ -28,7 +28,7 @@ Residuals are ``projection - observation`` in pixels, two per observation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse
@@ -36,7 +36,7 @@ from scipy.optimize import least_squares
 
 from ..geometry import hat
 
-MODELS = ("f", "f1f2", "f+pp", "full")
+MODELS = ("f", "f1f2", "f+pp", "full", "f+k1", "f+k1k2")
 
 #: Smallest eigenvalue, relative to the largest, that the (Jacobi-scaled) Schur complement may
 #: have before the intrinsics are declared undetermined by the data.
@@ -57,10 +57,22 @@ class IntrinsicsModel:
     A: np.ndarray  # (V, 4, n_theta)
     b: np.ndarray  # (V, 4)
     theta0: np.ndarray  # (n_theta,)
+    #: indices in theta of the radial coefficients (k1, k2) on the normalized radius, shared
+    #: by every view (COLMAP's SIMPLE_RADIAL / RADIAL, OpenCV's k1, k2); empty: a pinhole
+    radial: tuple[int, ...] = ()
 
     @property
     def size(self) -> int:
         return len(self.names)
+
+    def at(self, theta: np.ndarray) -> IntrinsicsModel:
+        """The same model started at ``theta``."""
+        return replace(self, theta0=np.asarray(theta, dtype=np.float64))
+
+    def radial_coefficients(self, theta: np.ndarray) -> tuple[float, float]:
+        """``(k1, k2)`` at ``theta`` (zeros for what the model does not have)."""
+        k = [float(theta[i]) for i in self.radial] + [0.0, 0.0]
+        return k[0], k[1]
 
     def values(self, theta: np.ndarray) -> np.ndarray:
         """(V, 4) array of ``(fx, fy, cx, cy)``."""
@@ -83,7 +95,9 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
     ``"f"``: one focal length ``fx = fy = f`` shared by all views, principal points fixed at
     each view's initial value; ``"f1f2"``: one focal length per view (named ``f1``, ``f2``,
     ...), principal points fixed; ``"f+pp"``: shared ``f`` and principal point ``(cx, cy)``;
-    ``"full"``: shared ``fx``, ``fy``, ``cx``, ``cy`` (zero skew).
+    ``"full"``: shared ``fx``, ``fy``, ``cx``, ``cy`` (zero skew); ``"f+k1"``, ``"f+k1k2"``:
+    shared ``f`` and radial distortion ``k1`` (``k2``) on the normalized radius, principal
+    points fixed (COLMAP's SIMPLE_RADIAL and RADIAL).
     """
     V = len(Ks)
     fx0 = np.array([K[0, 0] for K in Ks])
@@ -108,6 +122,14 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
         A[:, 2, 1] = A[:, 3, 2] = 1.0
         return IntrinsicsModel(model, ("f", "cx", "cy"), A, np.zeros((V, 4)),
                                np.array([f0.mean(), cx0.mean(), cy0.mean()]))
+    if model in ("f+k1", "f+k1k2"):
+        nk = 1 if model == "f+k1" else 2
+        A = np.zeros((V, 4, 1 + nk))
+        A[:, 0, 0] = A[:, 1, 0] = 1.0
+        b = np.stack([np.zeros(V), np.zeros(V), cx0, cy0], axis=1)
+        names = ("f", "k1", "k2")[:1 + nk]
+        return IntrinsicsModel(model, names, A, b, np.concatenate([[f0.mean()], np.zeros(nk)]),
+                               radial=tuple(range(1, 1 + nk)))
     if model == "full":
         A = np.tile(np.eye(4), (V, 1, 1))
         return IntrinsicsModel(model, ("fx", "fy", "cx", "cy"), A, np.zeros((V, 4)),
@@ -288,7 +310,12 @@ class Problem:
         _, _, Y = self._project(s)
         k = s["k"][self.view]
         z = safe_depth(Y[:, 2])
-        pred = np.stack([k[:, 0] * Y[:, 0] / z + k[:, 2], k[:, 1] * Y[:, 1] / z + k[:, 3]], 1)
+        n = Y[:, :2] / z[:, None]
+        if self.intr.radial:
+            k1, k2 = self.intr.radial_coefficients(s["theta"])
+            r2 = np.sum(n * n, axis=1)
+            n = n * (1.0 + k1 * r2 + k2 * r2 * r2)[:, None]
+        pred = np.stack([k[:, 0] * n[:, 0] + k[:, 2], k[:, 1] * n[:, 1] + k[:, 3]], 1)
         return (pred - self.xy).ravel()
 
     def blocks(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -301,19 +328,37 @@ class Problem:
         iz = 1.0 / safe_depth(Y[:, 2])
         n = Y[:, :2] * iz[:, None]
         M = len(v)
+        # d n / d Y for the normalized point n = (Y_x, Y_y) / Y_z
+        dn = np.zeros((M, 2, 3))
+        dn[:, 0, 0] = dn[:, 1, 1] = iz
+        dn[:, 0, 2] = -n[:, 0] * iz
+        dn[:, 1, 2] = -n[:, 1] * iz
+        radial = bool(self.intr.radial)
+        if radial:
+            # distorted u = n (1 + k1 r^2 + k2 r^4): du/dn = d I + 2 (k1 + 2 k2 r^2) n n^T
+            k1, k2 = self.intr.radial_coefficients(s["theta"])
+            r2 = np.sum(n * n, axis=1)
+            d = 1.0 + k1 * r2 + k2 * r2 * r2
+            u = n * d[:, None]
+            dudn = d[:, None, None] * np.eye(2) + (2.0 * (k1 + 2.0 * k2 * r2))[:, None, None] \
+                * np.einsum("mi,mj->mij", n, n)
+            dn = dudn @ dn
+        else:
+            u = n
         # d pred / d (fx, fy, cx, cy)
         dk = np.zeros((M, 2, 4))
-        dk[:, 0, 0] = n[:, 0]
-        dk[:, 1, 1] = n[:, 1]
+        dk[:, 0, 0] = u[:, 0]
+        dk[:, 1, 1] = u[:, 1]
         dk[:, 0, 2] = 1.0
         dk[:, 1, 3] = 1.0
         Jt = dk @ self.intr.A[v]
+        if radial:
+            # d pred / d k1 = f r^2 n, d pred / d k2 = f r^4 n
+            fk = k[:, :2] * n
+            for power, idx in enumerate(self.intr.radial, start=1):
+                Jt[:, :, idx] += fk * (r2**power)[:, None]
         # d pred / d Y
-        dY = np.zeros((M, 2, 3))
-        dY[:, 0, 0] = k[:, 0] * iz
-        dY[:, 1, 1] = k[:, 1] * iz
-        dY[:, 0, 2] = -k[:, 0] * n[:, 0] * iz
-        dY[:, 1, 2] = -k[:, 1] * n[:, 1] * iz
+        dY = k[:, :2, None] * dn
         # d Y / d pose: rotation -hat(R X) J_l, translation X_4 dt
         dpose = np.zeros((M, 3, 6))
         dpose[:, :, :3] = -hat(RX) @ s["Jl"][v]

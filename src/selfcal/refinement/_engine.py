@@ -324,7 +324,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
         if act.sum() < min_observations:
             return f"{int(act.sum())} inlier observations remain, at least " \
                    f"{min_observations} are needed"
-        model = IntrinsicsModel(intr.name, intr.names, intr.A, intr.b, theta)
+        model = intr.at(theta)
         sub = Problem(tracks.view[act], tracks.point[act], tracks.xy[act], model, R, t, X,
                       rotation_only, scale_view)
         fit = solve_schur if reduced else solve
@@ -347,7 +347,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
         if not rotation_only:
             R, t = _resect_lost_views(tracks, act, intr.matrices(theta), R, t, X,
                                       resected)
-        model = IntrinsicsModel(intr.name, intr.names, intr.A, intr.b, theta)
+        model = intr.at(theta)
         full = Problem(tracks.view, tracks.point, tracks.xy, model, R, t, X, rotation_only,
                        scale_view)
         r = full.residuals(full.x0()).reshape(-1, 2)
@@ -362,7 +362,7 @@ def refine_tracks(tracks: Tracks, intr: IntrinsicsModel, R0: np.ndarray, t0: np.
         if np.array_equal(new, act) or passes > MAX_TRACK_RESELECTIONS:
             break
         act = new
-    model = IntrinsicsModel(intr.name, intr.names, intr.A, intr.b, theta)
+    model = intr.at(theta)
     sub = Problem(tracks.view[act], tracks.point[act], tracks.xy[act], model, R, t, X,
                   rotation_only, scale_view)
     x = sub.x0()

@@ -177,8 +177,7 @@ class TwoViewProblem:
     def with_points(self, keep: np.ndarray, c: np.ndarray) -> tuple[TwoViewProblem, np.ndarray]:
         """The problem on the correspondences ``keep``, restarted at ``c``."""
         R, t = self.pose(c)
-        intr = IntrinsicsModel(self.intr.name, self.intr.names, self.intr.A, self.intr.b,
-                               c[:self.nt].copy())
+        intr = self.intr.at(c[:self.nt].copy())
         p = TwoViewProblem(self.x1[keep], self.x2[keep], intr, R, t)
         return p, p.x0()
 

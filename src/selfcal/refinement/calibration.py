@@ -213,11 +213,14 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         Relative poses ``X_j = R X_i + t`` of view pairs already estimated (e.g. by
         :meth:`selfcal.twoview.TwoViewGeometry.with_pose`): the chained initialization uses
         them instead of estimating them again.
-    model : {"f", "f1f2", "f+pp", "full"}
+    model : {"f", "f1f2", "f+pp", "full", "f+k1", "f+k1k2"}
         Refined intrinsics (zero skew throughout): ``"f"`` one focal length ``fx = fy`` for
         all views, principal points held at their initial values; ``"f1f2"`` one focal
         length per view (``f1``, ``f2``, ...), principal points held; ``"f+pp"`` a shared
-        focal length and principal point; ``"full"`` shared ``fx``, ``fy``, ``cx``, ``cy``.
+        focal length and principal point; ``"full"`` shared ``fx``, ``fy``, ``cx``, ``cy``;
+        ``"f+k1"`` and ``"f+k1k2"`` a shared focal length and radial distortion on the
+        normalized radius, ``u = n (1 + k1 |n|^2 + k2 |n|^4)`` (COLMAP's SIMPLE_RADIAL and
+        RADIAL, OpenCV's k1 and k2), principal points held.
         Skew is fixed at 0: it is 0 on modern sensors and is the worst-determined
         intrinsic, so freeing it mostly adds variance.
     loss : {"huber", "linear", "soft_l1", "cauchy", "arctan"}
@@ -372,7 +375,9 @@ def _run(tracks: Tracks, intr: IntrinsicsModel, kind: str, R: np.ndarray, t: np.
         X = np.column_stack([X[:, :3], X[:, 3] * s])
         X /= np.linalg.norm(X, axis=1, keepdims=True)
     notes["scale_view"] = scale_view if not rotation_only else None
-    if tracks.num_views == 2 and not rotation_only and solver in ("auto", "reduced"):
+    # (the closed-form two-view reduction has no lens distortion)
+    if tracks.num_views == 2 and not rotation_only and solver in ("auto", "reduced") \
+            and not intr.radial:
         ids, x1, x2 = tracks.pair(0, 1)
         out = refine_two_view(x1, x2, intr, R[1], t[1], active=None, loss=loss,
                               loss_scale=ls, inlier_threshold=thr, max_nfev=max_it,
