@@ -29,6 +29,9 @@ __all__ = ["MIN_BATCH", "available", "enabled", "solve_compiled"]
 
 #: Batches below this run on numpy: the one-time compilation (seconds) would dominate.
 MIN_BATCH = 100_000
+#: Items per block of the compiled loops: the block buffers (14 input and up to 17 output
+#: rows) stay in the L1 cache; not a power of two, so that the rows do not alias in it.
+BLOCK = 120
 
 _LOOPS: dict[str, Any] = {}
 _TWO = len(TwoFocalValues._fields) - 2  # the core's values (without scale, singular_values)
@@ -89,59 +92,113 @@ def _compile() -> dict[str, Any]:
     sturm_core = classify.shared_sturm_core
 
     @numba.njit(error_model="numpy", inline="always")
-    def _conditioned(F: Any, i: int, p1: Any, p2: Any, s: Any) -> Any:
-        """``(status, conditioned F[i])``: status 0, 1 (not finite), 2 (clearly rank 3) or
-        3 (u3 needs power steps or LAPACK: the numpy path). Branch-free, so the loop body
-        stays one basic block; an invalid item is computed anyway and its values ignored."""
-        a11, a12, a13 = F[i, 0], F[i, 1], F[i, 2]
-        a21, a22, a23 = F[i, 3], F[i, 4], F[i, 5]
-        a31, a32, a33 = F[i, 6], F[i, 7], F[i, 8]
-        top = max(max(max(abs(a11), abs(a12)), max(abs(a13), abs(a21))),
-                  max(max(abs(a22), abs(a23)), max(max(abs(a31), abs(a32)), abs(a33))))
-        # x - x is 0 for finite x and NaN for NaN and inf, whatever max() does with NaN
+    def _load(F: Any, p1: Any, p2: Any, s: Any, i0: int, m: int, ib: Any) -> None:
+        """Items ``i0 .. i0 + m`` of the inputs into the block buffer, one row of BLOCK per
+        quantity (the transpose that lets the loop below run on unit-stride rows)."""
+        for j in range(m):
+            i = i0 + j
+            for k in range(9):
+                ib[k * BLOCK + j] = F[i, k]
+            ib[9 * BLOCK + j] = p1[i, 0]
+            ib[10 * BLOCK + j] = p1[i, 1]
+            ib[11 * BLOCK + j] = p2[i, 0]
+            ib[12 * BLOCK + j] = p2[i, 1]
+            ib[13 * BLOCK + j] = s[i]
+
+    @numba.njit(error_model="numpy", inline="always")
+    def _store(ob: Any, rows: int, out: Any, i0: int, m: int) -> None:
+        for k in range(rows):
+            for j in range(m):
+                out[k, i0 + j] = ob[k * BLOCK + j]
+
+    @numba.njit(error_model="numpy", inline="always")
+    def _max(a: float, b: float) -> float:
+        return a if a >= b else b  # a select (the builtin max() keeps the loop scalar)
+
+    @numba.njit(error_model="numpy", inline="always")
+    def _conditioned(ib: Any, j: int) -> Any:
+        """``(status, conditioned item j, its scale)``: status 0, 1 (not finite), 2
+        (clearly rank 3) or 3 (u3 needs power steps or LAPACK: the numpy path). Branch-free,
+        so that the loop body stays one basic block and vectorizes; an invalid item is
+        computed anyway and its values ignored."""
+        a11, a12, a13 = ib[j], ib[BLOCK + j], ib[2 * BLOCK + j]
+        a21, a22, a23 = ib[3 * BLOCK + j], ib[4 * BLOCK + j], ib[5 * BLOCK + j]
+        a31, a32, a33 = ib[6 * BLOCK + j], ib[7 * BLOCK + j], ib[8 * BLOCK + j]
+        top = _max(_max(_max(abs(a11), abs(a12)), _max(abs(a13), abs(a21))),
+                   _max(_max(abs(a22), abs(a23)), _max(_max(abs(a31), abs(a32)), abs(a33))))
+        # x - x is 0 for finite x and NaN for NaN and inf, whatever _max does with NaN
         finite = ((a11 - a11) + (a12 - a12) + (a13 - a13) + (a21 - a21) + (a22 - a22)
                   + (a23 - a23) + (a31 - a31) + (a32 - a32) + (a33 - a33)) == 0.0
         t = top if top > 0.0 else 1.0
         a = (a11 / t, a12 / t, a13 / t, a21 / t, a22 / t, a23 / t, a31 / t, a32 / t, a33 / t)
         rank3 = inputs.clearly_rank3(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
-        c = conditioning.prepare(xp, a, p1[i, 0], p1[i, 1], p2[i, 0], p2[i, 1], s[i])
+        s = ib[13 * BLOCK + j]
+        c = conditioning.prepare(xp, a, ib[9 * BLOCK + j], ib[10 * BLOCK + j],
+                                 ib[11 * BLOCK + j], ib[12 * BLOCK + j], s)
         need = _svd.needs_exact_u3(xp, c.dec, c.flat)
-        return 1 if not finite else (2 if rank3 else (3 if need else 0)), c
+        return 1.0 if not finite else (2.0 if rank3 else (3.0 if need else 0.0)), c, s
+
+    # One loop per method (the method a constant of the compiled code, not a branch in the
+    # loop body). Each block of BLOCK items is read into ``ib``, solved into ``ob`` (row 0
+    # the status, then the core's values) and copied out: the buffers are the loop's only
+    # memory, so the compiler needs no aliasing checks and vectorizes the solve.
+    def _two(newsam_method: bool) -> Any:
+        @numba.njit(error_model="numpy")
+        def loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any) -> None:
+            ib = np.empty(14 * BLOCK)
+            ob = np.empty((_TWO + 1) * BLOCK)
+            for i0 in range(0, F.shape[0], BLOCK):
+                m = min(BLOCK, F.shape[0] - i0)
+                _load(F, p1, p2, s, i0, m, ib)
+                for j in range(m):
+                    st, c, sj = _conditioned(ib, j)
+                    fix, v = two_core(xp, c.A, c.dec, c.flat, sj, newsam_method, threshold)
+                    ob[j] = 3.0 if (st == 0.0) & fix else st
+                    (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
+                     ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j],
+                     ob[8 * BLOCK + j], ob[9 * BLOCK + j], ob[10 * BLOCK + j],
+                     ob[11 * BLOCK + j], ob[12 * BLOCK + j]) = v
+                _store(ob, _TWO + 1, out, i0, m)
+        return loop
 
     @numba.njit(error_model="numpy")
-    def two_loop(F: Any, p1: Any, p2: Any, s: Any, newsam_method: bool, threshold: float,
-                 out: Any, status: Any) -> None:
-        for i in range(F.shape[0]):
-            st, c = _conditioned(F, i, p1, p2, s)
-            fix, v = two_core(xp, c.A, c.dec, c.flat, s[i], newsam_method, threshold)
-            status[i] = 3 if (st == 0 and fix) else st
-            (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
-             out[7, i], out[8, i], out[9, i], out[10, i], out[11, i]) = v
+    def newsam_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any) -> None:
+        ib = np.empty(14 * BLOCK)
+        ob = np.empty((_SHARED + len(NEWSAM_SCORES) + 1) * BLOCK)
+        for i0 in range(0, F.shape[0], BLOCK):
+            m = min(BLOCK, F.shape[0] - i0)
+            _load(F, p1, p2, s, i0, m, ib)
+            for j in range(m):
+                st, c, sj = _conditioned(ib, j)
+                fix, _, _, _, v, e = newsam_core(xp, c.A, c.dec, c.flat, sj, threshold)
+                ob[j] = 3.0 if (st == 0.0) & fix else st
+                (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
+                 ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j], ob[8 * BLOCK + j],
+                 ob[9 * BLOCK + j]) = v
+                (ob[10 * BLOCK + j], ob[11 * BLOCK + j], ob[12 * BLOCK + j],
+                 ob[13 * BLOCK + j], ob[14 * BLOCK + j], ob[15 * BLOCK + j],
+                 ob[16 * BLOCK + j]) = e
+            _store(ob, _SHARED + len(NEWSAM_SCORES) + 1, out, i0, m)
 
     @numba.njit(error_model="numpy")
-    def newsam_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
-                    status: Any) -> None:
-        for i in range(F.shape[0]):
-            st, c = _conditioned(F, i, p1, p2, s)
-            fix, _, _, _, v, e = newsam_core(xp, c.A, c.dec, c.flat, s[i], threshold)
-            status[i] = 3 if (st == 0 and fix) else st
-            (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
-             out[7, i], out[8, i]) = v
-            (out[9, i], out[10, i], out[11, i], out[12, i], out[13, i], out[14, i],
-             out[15, i]) = e
+    def sturm_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any) -> None:
+        ib = np.empty(14 * BLOCK)
+        ob = np.empty((_SHARED + len(STURM_SCORES) + 1) * BLOCK)
+        for i0 in range(0, F.shape[0], BLOCK):
+            m = min(BLOCK, F.shape[0] - i0)
+            _load(F, p1, p2, s, i0, m, ib)
+            for j in range(m):
+                st, c, sj = _conditioned(ib, j)
+                fix, _, _, _, v, e = sturm_core(xp, c.A, c.dec, c.flat, sj, threshold)
+                ob[j] = 3.0 if (st == 0.0) & fix else st
+                (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
+                 ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j], ob[8 * BLOCK + j],
+                 ob[9 * BLOCK + j]) = v
+                ob[10 * BLOCK + j], ob[11 * BLOCK + j] = e
+            _store(ob, _SHARED + len(STURM_SCORES) + 1, out, i0, m)
 
-    @numba.njit(error_model="numpy")
-    def sturm_loop(F: Any, p1: Any, p2: Any, s: Any, threshold: float, out: Any,
-                   status: Any) -> None:
-        for i in range(F.shape[0]):
-            st, c = _conditioned(F, i, p1, p2, s)
-            fix, _, _, _, v, e = sturm_core(xp, c.A, c.dec, c.flat, s[i], threshold)
-            status[i] = 3 if (st == 0 and fix) else st
-            (out[0, i], out[1, i], out[2, i], out[3, i], out[4, i], out[5, i], out[6, i],
-             out[7, i], out[8, i]) = v
-            out[9, i], out[10, i] = e
-
-    _LOOPS.update(two=two_loop, newsam=newsam_loop, sturm=sturm_loop)
+    _LOOPS.update(two_newsam=_two(True), two_bougnoux=_two(False), newsam=newsam_loop,
+                  sturm=sturm_loop)
     return _LOOPS
 
 
@@ -150,36 +207,36 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     """The fields of the kernel record for the batch ``F`` (unvalidated entries: they are
     checked here) and the indices left to the numpy path.
 
-    Raises InputError as :func:`selfcal.focal.inputs.check_chunk`."""
+    Raises InputError as :func:`selfcal.focal.inputs.unit_chunk` and
+    :func:`selfcal.focal.inputs.raise_rank3`."""
     loops = _compile()
     n = F.shape[0]
     rows = F.reshape(n, 9)  # a view for a contiguous stack
     P1 = np.broadcast_to(p1, (n, 2))
     P2 = np.broadcast_to(p2, (n, 2))
     S = np.broadcast_to(np.asarray(s, dtype=np.float64), (n,))
-    status = np.empty(n, dtype=np.int8)
-    t = request.threshold
     if request.shared_focal:
         extra = NEWSAM_SCORES if request.method == "newsam" else STURM_SCORES
         names = SharedValues._fields[:_SHARED] + extra
-        out = np.empty((len(names), n))
         loop = loops[request.method]
-        loop(rows, P1, P2, S, t, out, status)
     else:
         names = TwoFocalValues._fields[:_TWO]
-        out = np.empty((len(names), n))
-        loops["two"](rows, P1, P2, S, request.method == "newsam", t, out, status)
-    if np.any(status == 1):
-        require_finite(F, "F")
-    if np.any(status == 2):
-        inputs.raise_rank3(F)
+        loop = loops["two_" + request.method]
+    out = np.empty((len(names) + 1, n))
+    loop(rows, P1, P2, S, request.threshold, out)
+    status = out[0]
+    if status.max() > 0.0:
+        if np.any(status == 1.0):
+            require_finite(F, "F")
+        if np.any(status == 2.0):
+            inputs.raise_rank3(F)
     fields = {}
-    for k, name in enumerate(names):
+    for name, x in zip(names, out[1:]):
         if name == "code":
             with np.errstate(invalid="ignore"):  # items left to numpy hold garbage here
-                fields[name] = out[k].astype(np.int8)
+                fields[name] = x.astype(np.int8)
         elif name in ("far", "linear"):
-            fields[name] = out[k] != 0.0
+            fields[name] = x != 0.0
         else:
-            fields[name] = out[k]
+            fields[name] = x
     return fields, np.flatnonzero(status)
