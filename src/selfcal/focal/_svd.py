@@ -271,8 +271,9 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     pos = zr >= 0.0
     cp = xp.sqrt(xp.maximum(0.5 * (1.0 + zr), 0.5))
     sn = xp.copysign(xp.sqrt(xp.maximum(0.5 * (1.0 - zr), 0.5)), zi)
-    ct = xp.where(pos, cp, xp.div(zi, 2.0 * sn))
-    st = xp.where(pos, xp.div(zi, 2.0 * cp), sn)
+    other = xp.div(zi, 2.0 * xp.where(pos, cp, sn))  # sin 2t / (2 cos t) or / (2 sin t)
+    ct = xp.where(pos, cp, other)
+    st = xp.where(pos, other, sn)
     # components in (e1, e2): i3 -> (0, e2z); f3 -> (e1 . f3, e2 . f3)
     b2 = e2z
     a1 = e1x * a13 + e1y * a23

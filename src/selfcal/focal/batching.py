@@ -56,11 +56,11 @@ def _dtype(name: str, x: Any) -> Any:
     return bool if np.asarray(x).dtype == bool else np.float64
 
 
-def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
-                  ) -> Values:
-    """The kernel record of a batch: compiled when :func:`selfcal.focal.fast.enabled`, the
-    items it leaves (and everything otherwise) on numpy."""
-    if not fast.enabled(F.shape[0]):
+def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
+                  compiled: bool) -> Values:
+    """The kernel record of a batch: compiled when ``compiled``, the items it leaves (and
+    everything otherwise) on numpy."""
+    if not compiled:
         return _solve_numpy(F, p1, p2, s, request)
     fields, rest = fast.solve_compiled(F, p1, p2, s, request)
     if rest.size:
@@ -107,14 +107,15 @@ def solve(inputs: FocalInputs, request: Request) -> Values:
     if not inputs.batch:
         return _solve_single(inputs, request)
     F, p1, p2 = inputs.F, inputs.p1, inputs.p2
-    v = _solve_chunks(F, p1, p2, inputs.scale, request)
+    compiled = fast.enabled(F.shape[0])  # the re-solve below too, whatever its size
+    v = _solve_chunks(F, p1, p2, inputs.scale, request, compiled)
     if inputs.auto_scale:
         far = np.flatnonzero(v.far & (v.code == OK))
         if far.size:
             sub = type(v)(*(x[far] if isinstance(x, np.ndarray) else x for x in v))
             again = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
                                   p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
-                                  request)
+                                  request, compiled)
             good = again.code == OK
             keep = far[good]
             for k, x in v._asdict().items():

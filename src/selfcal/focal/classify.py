@@ -212,17 +212,16 @@ def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: 
     ``extra`` the scores of :data:`NEWSAM_SCORES`."""
     fac = degeneracy_factors(xp, A, dec)
     pairs = plane_pairs(xp, A, dec)
-    T = pairs.T
+    inv_T = xp.div(1.0, pairs.T)  # one division for the four scores over s1^2 + s2^2
     sol = solve_shared_quadratic(xp, pairs)
     big = xp.maximum(xp.maximum(abs(sol.a), abs(sol.b)), abs(sol.c))
-    score = xp.div(xp.where(xp.isfinite(sol.mu), sol.derivative, big), T)
+    score = xp.where(xp.isfinite(sol.mu), sol.derivative, big) * inv_T
     degenerate = xp.logical_not(score >= threshold)
     ambiguous = degenerate & False  # (39) picks one root: never ambiguous
     fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),
                                      sol.valid, score, degenerate, ambiguous, sol.residual)
     return fix, pure, degenerate, ambiguous, values, (
-        sol.mu, sol.mu_lo, sol.mu_hi, xp.div(sol.a, T), xp.div(sol.b, T), xp.div(sol.c, T),
-        sol.linear)
+        sol.mu, sol.mu_lo, sol.mu_hi, sol.a * inv_T, sol.b * inv_T, sol.c * inv_T, sol.linear)
 
 
 def shared_sturm_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: Any,
