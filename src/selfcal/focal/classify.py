@@ -35,8 +35,9 @@ from .thresholds import (
 )
 
 __all__ = ["NEWSAM_SCORES", "SHARED_METHODS", "STURM_SCORES", "TWO_FOCAL_METHODS", "Request",
-           "SharedValues", "TwoFocalValues", "evaluate", "shared_newsam_core",
-           "shared_sturm_core", "two_focal_core"]
+           "SharedValues", "TwoFocalValues", "evaluate", "pure_translation", "shared_code",
+           "shared_newsam_core", "shared_sturm_core", "special_code", "two_focal_code",
+           "two_focal_core"]
 
 TWO_FOCAL_METHODS = ("newsam", "bougnoux")
 SHARED_METHODS = ("newsam", "sturm")
@@ -126,11 +127,31 @@ def _fix(xp: Backend, flag: Any, code: Any, compute: Any) -> Any:
     return code
 
 
-def _special_code(xp: Backend, F9: Any, flat: Any, rank1: Any, deg: Any) -> Any:
-    """ZERO / BOTH for ``flat`` items, RANK1, else ``deg``."""
-    zero = ~np.any(F9 != 0.0, axis=0) if xp.array else not any(F9)
+def _is_zero(xp: Backend, F9: Any) -> Any:
+    return ~np.any(F9 != 0.0, axis=0) if xp.array else not any(F9)
+
+
+def special_code(xp: Backend, zero: Any, flat: Any, rank1: Any, deg: Any) -> Any:
+    """ZERO (``zero``: F = 0) / BOTH for ``flat`` items, RANK1, else ``deg``."""
     w = xp.where
     return w(flat, w(zero, ZERO, BOTH), w(rank1, RANK1, deg))
+
+
+def two_focal_code(xp: Backend, pure: Any, class_i: Any, class_ii: Any, code: Any,
+                   threshold: float) -> Any:
+    """The outcome of a two-focal item that may be degenerate (before
+    :func:`special_code`): TRANSLATION where ``pure``, the degenerate classes by their
+    scores, else ``code``."""
+    w = xp.where
+    di = class_i < threshold
+    dii = class_ii < threshold
+    return w(pure, TRANSLATION, w(di & dii, BOTH, w(di, CLASS_I, w(dii, CLASS_II, code))))
+
+
+def shared_code(xp: Backend, pure: Any, degenerate: Any, ambiguous: Any, code: Any) -> Any:
+    """The outcome of a shared-focal item (before :func:`special_code`)."""
+    w = xp.where
+    return w(pure, S_TRANSLATION, w(degenerate, S_DEGENERATE, w(ambiguous, S_AMBIGUOUS, code)))
 
 
 def rho(xp: Backend, fsq: Any, valid: Any) -> Any:
@@ -150,13 +171,19 @@ def _pure_translation_at_estimate(xp: Backend, A: tuple, dec: Decomposition) -> 
                              ) < TRANSLATION_THRESHOLD
 
 
+def pure_translation(xp: Backend, A: tuple, dec: Decomposition) -> bool:
+    """R = I's pattern of one F (floats), evaluated at the shared-focal estimate (the
+    two-focal estimate does not exist near class (i))."""
+    return (translation_score(xp, A) < 3.0 * TRANSLATION_THRESHOLD  # cheap prefilter
+            and _pure_translation_at_estimate(xp, A, dec))
+
+
 def _pure_translation(xp: Backend, A: tuple, dec: Decomposition, idx: Any) -> Any:
-    """R = I's pattern for items ``idx`` (None: a single F), evaluated at the shared-focal
-    estimate (the two-focal estimate does not exist near class (i))."""
+    """:func:`pure_translation` for items ``idx`` of a chunk (None: a single F)."""
+    if not xp.array:
+        return pure_translation(xp, A, dec)
     sub = tuple(_take(a, idx) for a in A)
     pure = translation_score(xp, sub) < 3.0 * TRANSLATION_THRESHOLD  # cheap prefilter
-    if not xp.array:
-        return pure and _pure_translation_at_estimate(xp, sub, dec)
     keep = np.flatnonzero(pure)
     if keep.size:
         pure[keep] = _pure_translation_at_estimate(xp, tuple(a[keep] for a in sub),
@@ -247,16 +274,13 @@ def _two_focal(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
     dec = exact_u3(xp, A, c.dec, flat)
     threshold = request.threshold
     fix, values = two_focal_core(xp, A, dec, flat, s, request.method == "newsam", threshold)
-    w = xp.where
     class_i, class_ii = values[5], values[6]
 
     def degenerate(idx: Any) -> Any:
-        di = _take(class_i, idx) < threshold
-        dii = _take(class_ii, idx) < threshold
-        pure = _pure_translation(xp, A, dec, idx)
-        return _special_code(xp, _take(F9, idx), _take(flat, idx), _take(dec.rank1, idx), w(
-            pure, TRANSLATION, w(di & dii, BOTH, w(di, CLASS_I, w(
-                dii, CLASS_II, _take(values[0], idx))))))
+        code = two_focal_code(xp, _pure_translation(xp, A, dec, idx), _take(class_i, idx),
+                              _take(class_ii, idx), _take(values[0], idx), threshold)
+        return special_code(xp, _is_zero(xp, _take(F9, idx)), _take(flat, idx),
+                            _take(dec.rank1, idx), code)
 
     code = _fix(xp, fix, values[0], degenerate)
     return TwoFocalValues(code, *values[1:], scale=s, singular_values=None if xp.array else
@@ -270,13 +294,12 @@ def _shared(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request) -> S
     core = shared_newsam_core if newsam else shared_sturm_core
     fix, pure, degenerate, ambiguous, values, extra = core(xp, A, dec, flat, s,
                                                            request.threshold)
-    w = xp.where
 
     def special(idx: Any) -> Any:
-        return _special_code(xp, _take(F9, idx), _take(flat, idx), _take(dec.rank1, idx), w(
-            _take(pure, idx), S_TRANSLATION, w(_take(degenerate, idx), S_DEGENERATE,
-                                               w(_take(ambiguous, idx), S_AMBIGUOUS,
-                                                 _take(values[0], idx)))))
+        code = shared_code(xp, _take(pure, idx), _take(degenerate, idx), _take(ambiguous, idx),
+                           _take(values[0], idx))
+        return special_code(xp, _is_zero(xp, _take(F9, idx)), _take(flat, idx),
+                            _take(dec.rank1, idx), code)
 
     code = _fix(xp, fix, values[0], special)
     return SharedValues(code, *values[1:], scale=s, singular_values=None if xp.array else

@@ -68,8 +68,11 @@ def _compile() -> dict[str, Any]:
                newsam.solve_shared_quadratic, bougnoux.bougnoux_closed_form,
                sturm.sturm_closed_form, classify.rho, classify.shared_tail,
                classify.two_focal_core, classify.shared_newsam_core,
-               classify.shared_sturm_core, inputs.clearly_rank3):
+               classify.shared_sturm_core, classify.special_code, classify.two_focal_code,
+               classify.shared_code, inputs.clearly_rank3):
         register_jitable(inline="always")(fn)
+    for fn in (classify._pure_translation_at_estimate, classify.pure_translation):
+        register_jitable(fn)  # the rare possibly degenerate items: not inlined
 
     def div(a: float, b: float) -> float:
         return a / b  # IEEE: +-inf or NaN, as numpy (error_model="numpy")
@@ -117,7 +120,7 @@ def _compile() -> dict[str, Any]:
 
     @numba.njit(error_model="numpy", inline="always")
     def _conditioned(ib: Any, j: int) -> Any:
-        """``(status, conditioned item j, its scale)``: status 0, 1 (not finite), 2
+        """``(status, conditioned item j, its scale, F = 0)``: status 0, 1 (not finite), 2
         (clearly rank 3) or 3 (u3 needs power steps or LAPACK: the numpy path). Branch-free,
         so that the loop body stays one basic block and vectorizes; an invalid item is
         computed anyway and its values ignored."""
@@ -136,7 +139,8 @@ def _compile() -> dict[str, Any]:
         c = conditioning.prepare(xp, a, ib[9 * BLOCK + j], ib[10 * BLOCK + j],
                                  ib[11 * BLOCK + j], ib[12 * BLOCK + j], s)
         need = _svd.needs_exact_u3(xp, c.dec, c.flat)
-        return 1.0 if not finite else (2.0 if rank3 else (3.0 if need else 0.0)), c, s
+        status = 1.0 if not finite else (2.0 if rank3 else (3.0 if need else 0.0))
+        return status, c, s, top == 0.0
 
     # One loop per method (the method a constant of the compiled code, not a branch in the
     # loop body). Each block of BLOCK items is read into ``ib``, solved into ``ob`` (row 0
@@ -151,13 +155,21 @@ def _compile() -> dict[str, Any]:
                 m = min(BLOCK, F.shape[0] - i0)
                 _load(F, p1, p2, s, i0, m, ib)
                 for j in range(m):
-                    st, c, sj = _conditioned(ib, j)
+                    st, c, sj, _ = _conditioned(ib, j)
                     fix, v = two_core(xp, c.A, c.dec, c.flat, sj, newsam_method, threshold)
-                    ob[j] = 3.0 if (st == 0.0) & fix else st
+                    ob[j] = 4.0 if (st == 0.0) & fix else st
                     (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
                      ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j],
                      ob[8 * BLOCK + j], ob[9 * BLOCK + j], ob[10 * BLOCK + j],
                      ob[11 * BLOCK + j], ob[12 * BLOCK + j]) = v
+                for j in range(m):  # the possibly degenerate items, as classify._two_focal
+                    if ob[j] == 4.0:
+                        _, c, _, zero = _conditioned(ib, j)
+                        code = classify.two_focal_code(
+                            xp, classify.pure_translation(xp, c.A, c.dec), ob[6 * BLOCK + j],
+                            ob[7 * BLOCK + j], ob[BLOCK + j], threshold)
+                        ob[BLOCK + j] = classify.special_code(xp, zero, c.flat, False, code)
+                        ob[j] = 0.0
                 _store(ob, _TWO + 1, out, i0, m)
         return loop
 
@@ -169,12 +181,14 @@ def _compile() -> dict[str, Any]:
             m = min(BLOCK, F.shape[0] - i0)
             _load(F, p1, p2, s, i0, m, ib)
             for j in range(m):
-                st, c, sj = _conditioned(ib, j)
-                fix, _, _, _, v, e = newsam_core(xp, c.A, c.dec, c.flat, sj, threshold)
-                ob[j] = 3.0 if (st == 0.0) & fix else st
+                st, c, sj, zero = _conditioned(ib, j)
+                _, pure, deg, amb, v, e = newsam_core(xp, c.A, c.dec, c.flat, sj, threshold)
+                ob[j] = st  # the outcome in the loop, as classify._shared (rank 1: status 3)
                 (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
                  ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j], ob[8 * BLOCK + j],
                  ob[9 * BLOCK + j]) = v
+                ob[BLOCK + j] = classify.special_code(
+                    xp, zero, c.flat, False, classify.shared_code(xp, pure, deg, amb, v[0]))
                 (ob[10 * BLOCK + j], ob[11 * BLOCK + j], ob[12 * BLOCK + j],
                  ob[13 * BLOCK + j], ob[14 * BLOCK + j], ob[15 * BLOCK + j],
                  ob[16 * BLOCK + j]) = e
@@ -188,12 +202,14 @@ def _compile() -> dict[str, Any]:
             m = min(BLOCK, F.shape[0] - i0)
             _load(F, p1, p2, s, i0, m, ib)
             for j in range(m):
-                st, c, sj = _conditioned(ib, j)
-                fix, _, _, _, v, e = sturm_core(xp, c.A, c.dec, c.flat, sj, threshold)
-                ob[j] = 3.0 if (st == 0.0) & fix else st
+                st, c, sj, zero = _conditioned(ib, j)
+                _, pure, deg, amb, v, e = sturm_core(xp, c.A, c.dec, c.flat, sj, threshold)
+                ob[j] = st  # the outcome in the loop, as classify._shared (rank 1: status 3)
                 (ob[BLOCK + j], ob[2 * BLOCK + j], ob[3 * BLOCK + j], ob[4 * BLOCK + j],
                  ob[5 * BLOCK + j], ob[6 * BLOCK + j], ob[7 * BLOCK + j], ob[8 * BLOCK + j],
                  ob[9 * BLOCK + j]) = v
+                ob[BLOCK + j] = classify.special_code(
+                    xp, zero, c.flat, False, classify.shared_code(xp, pure, deg, amb, v[0]))
                 ob[10 * BLOCK + j], ob[11 * BLOCK + j] = e
             _store(ob, _SHARED + len(STURM_SCORES) + 1, out, i0, m)
 
