@@ -12,7 +12,7 @@ import numpy as np
 
 from . import fast
 from ._backend import NUMPY, SCALAR
-from .classify import OK, Request, SharedValues, TwoFocalValues, evaluate
+from .classify import OK, PENDING, Request, SharedValues, TwoFocalValues, evaluate
 from .conditioning import prepare
 from .inputs import FocalInputs, clearly_rank3_conditioned, raise_rank3, unit_chunk
 
@@ -74,8 +74,10 @@ def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request
     return kind(**fields)
 
 
-def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
-                 ) -> Values:
+def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
+                 defer: bool = True) -> Values:
+    """The kernel record of a batch on numpy, chunk by chunk; the possibly degenerate items
+    of every chunk are classified together at the end (``defer``)."""
     n = F.shape[0]
     Fv = F.reshape(n, 9)
     cols = _columns(p1) + _columns(p2)
@@ -91,13 +93,20 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
             c = prepare(NUMPY, F9, *args, s_sl)
             if np.any(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2)):
                 raise_rank3(F)
-            v = evaluate(NUMPY, c, F9, s_sl, request)
+            v = evaluate(NUMPY, c, F9, s_sl, request, defer=defer)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))
                        for k, x in v._asdict().items() if x is not None and k != "scale"}
             for k, a in out.items():
                 a[sl] = getattr(v, k)
     out["scale"] = np.broadcast_to(sv, (n,)).copy()
+    pending = np.flatnonzero(out["code"] == PENDING) if defer else ()
+    if len(pending):
+        again = _solve_numpy(F[pending], p1 if p1.ndim == 1 else p1[pending],
+                             p2 if p2.ndim == 1 else p2[pending],
+                             sv if isinstance(sv, float) else sv[pending], request, False)
+        for k, a in out.items():
+            a[pending] = getattr(again, k)
     return type(v)(**out)
 
 

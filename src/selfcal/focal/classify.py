@@ -34,10 +34,10 @@ from .thresholds import (
     TRANSLATION_THRESHOLD,
 )
 
-__all__ = ["NEWSAM_SCORES", "SHARED_METHODS", "STURM_SCORES", "TWO_FOCAL_METHODS", "Request",
-           "SharedValues", "TwoFocalValues", "evaluate", "pure_translation", "shared_code",
-           "shared_newsam_core", "shared_sturm_core", "special_code", "two_focal_code",
-           "two_focal_core"]
+__all__ = ["NEWSAM_SCORES", "PENDING", "SHARED_METHODS", "STURM_SCORES", "TWO_FOCAL_METHODS",
+           "Request", "SharedValues", "TwoFocalValues", "evaluate", "pure_translation",
+           "shared_code", "shared_newsam_core", "shared_sturm_core", "special_code",
+           "two_focal_code", "two_focal_core"]
 
 TWO_FOCAL_METHODS = ("newsam", "bougnoux")
 SHARED_METHODS = ("newsam", "sturm")
@@ -49,6 +49,9 @@ CLASS_I, CLASS_II = int(Outcome.CLASS_I), int(Outcome.CLASS_II)
 IMAG_1, IMAG_2, IMAG_12 = int(Outcome.IMAG_1), int(Outcome.IMAG_2), int(Outcome.IMAG_12)
 S_TRANSLATION, S_DEGENERATE = int(Outcome.S_TRANSLATION), int(Outcome.S_DEGENERATE)
 S_IMAGINARY, S_AMBIGUOUS = int(Outcome.S_IMAGINARY), int(Outcome.S_AMBIGUOUS)
+
+#: The code of an item whose classification :func:`evaluate` deferred.
+PENDING = -1
 
 #: Squares and fourth powers of RESCALE_FACTOR, the kernels' "far" flag.
 _FAR2 = RESCALE_FACTOR ** 2
@@ -268,7 +271,7 @@ NEWSAM_SCORES = ("mu", "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear")
 STURM_SCORES = ("linear_score", "quadratic_score")
 
 
-def _two_focal(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
+def _two_focal(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request, defer: bool
                ) -> TwoFocalValues:
     A, flat = c.A, c.flat
     dec = exact_u3(xp, A, c.dec, flat)
@@ -282,7 +285,10 @@ def _two_focal(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
         return special_code(xp, _is_zero(xp, _take(F9, idx)), _take(flat, idx),
                             _take(dec.rank1, idx), code)
 
-    code = _fix(xp, fix, values[0], degenerate)
+    if defer and xp.array:
+        code = np.where(fix, PENDING, values[0])
+    else:
+        code = _fix(xp, fix, values[0], degenerate)
     return TwoFocalValues(code, *values[1:], scale=s, singular_values=None if xp.array else
                           singular_values(xp, dec, dec.trS - dec.lam3))
 
@@ -307,12 +313,16 @@ def _shared(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request) -> S
                         **dict(zip(NEWSAM_SCORES if newsam else STURM_SCORES, extra)))
 
 
-def evaluate(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request
-             ) -> TwoFocalValues | SharedValues:
+def evaluate(xp: Backend, c: Conditioned, F9: Any, s: Any, request: Request, *,
+             defer: bool = False) -> TwoFocalValues | SharedValues:
     """Estimates, scores and outcome codes for ``request`` of the conditioned F ``c``
     (:func:`selfcal.focal.conditioning.prepare` of the unit-scaled entries ``F9``, a chunk's
     rows or floats, at the scale ``s`` in pixels). Call inside ``np.errstate(all="ignore")``
-    for arrays."""
+    for arrays.
+
+    ``defer`` (arrays, two focal lengths): the possibly degenerate items get the code
+    :data:`PENDING` instead of their classification, which costs ~200 small numpy calls
+    whatever their number; the caller classifies them all at once (evaluate them again)."""
     if request.shared_focal:
         return _shared(xp, c, F9, s, request)
-    return _two_focal(xp, c, F9, s, request)
+    return _two_focal(xp, c, F9, s, request, defer)
