@@ -83,11 +83,12 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
     cols = _columns(p1) + _columns(p2)
     sv = float(s) if np.ndim(s) == 0 else np.ascontiguousarray(s, dtype=np.float64)
     out: dict[str, np.ndarray] = {}
+    buf = np.empty((9, min(n, CHUNK)))
     with np.errstate(all="ignore"):
         for start in range(0, n, CHUNK):
             sl = slice(start, min(start + CHUNK, n))
-            F9 = np.ascontiguousarray(Fv[sl].T)  # this chunk's own copy, unit-scaled in place
-            norm2 = unit_chunk(F9, F)
+            F9 = buf[:, :sl.stop - start]  # this chunk's unit-scaled rows (the transpose)
+            norm2 = unit_chunk(Fv[sl].T, F, F9)
             args = [c if isinstance(c, float) else c[sl] for c in cols]
             s_sl = sv if isinstance(sv, float) else sv[sl]
             c = prepare(NUMPY, F9, *args, s_sl)

@@ -48,16 +48,18 @@ def _rank3_error(where: str = "") -> InputError:
                       f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
 
 
-def unit_chunk(F9: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Check a chunk ``F9`` (9, m) of the stack ``F`` finite and divide each matrix by its
-    largest magnitude in place (the kernels square entries; F is defined up to scale, so
-    1e-200 F and 1e160 F must not under- or overflow). Returns ``||F9||_F^2`` per matrix,
-    for :func:`clearly_rank3_conditioned`. Raises InputError naming the bad entries."""
-    top = np.abs(F9).max(axis=0)  # NaN propagates, inf reaches it
+def unit_chunk(F9: np.ndarray, F: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Check a chunk ``F9`` (9, m) of the stack ``F`` (any strides: a transposed view) finite
+    and divide each matrix by its largest magnitude, into ``out`` (9, m) (the kernels square
+    entries; F is defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow).
+    Returns ``||F9||_F^2`` per matrix, for :func:`clearly_rank3_conditioned`. Raises
+    InputError naming the bad entries. ``out`` is the caller's buffer, reused chunk after
+    chunk: a fresh (9, m) array per chunk costs more than the arithmetic (page faults)."""
+    top = np.abs(F9, out=out).max(axis=0)  # NaN propagates, inf reaches it
     if not np.isfinite(top).all():
         require_finite(F, "F")
-    np.divide(F9, np.where(top > 0.0, top, 1.0), out=F9)
-    return np.einsum("ij,ij->j", F9, F9)
+    np.divide(F9, np.where(top > 0.0, top, 1.0), out=out)
+    return np.einsum("ij,ij->j", out, out)
 
 
 def clearly_rank3_conditioned(dec: Decomposition, k2: Any, s: Any, norm2: Any) -> Any:
