@@ -66,7 +66,12 @@ def _filled(table: np.ndarray, n: int, idx: np.ndarray, codes: np.ndarray) -> np
 
 def _scores(v: TwoFocalValues | SharedValues, keys: tuple[str, ...], threshold: float
             ) -> dict[str, Any]:
-    scores = {k: x for k, x in zip(keys, map(v.__getattribute__, keys)) if x is not None}
+    if keys is _SCORES_TWO:  # every field is set: one dict display (half the time)
+        scores = {"class_i": v.class_i, "class_ii": v.class_ii, "factor_28": v.factor_28,
+                  "factor_29": v.factor_29, "det_C": v.det_C, "f1_squared": v.f1_squared,
+                  "f2_squared": v.f2_squared, "scale": v.scale}
+    else:
+        scores = {k: x for k, x in zip(keys, map(v.__getattribute__, keys)) if x is not None}
     scores["threshold"] = threshold
     return scores
 

@@ -18,6 +18,7 @@ __all__ = ["FocalInputs", "clearly_rank3", "clearly_rank3_conditioned", "raise_r
            "threshold_value", "unit_chunk", "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
+_FLOAT64 = np.dtype(np.float64)
 
 
 class FocalInputs(NamedTuple):
@@ -159,8 +160,9 @@ def validate_inputs(F: object, principal_point1: object, principal_point2: objec
                                                              "principal_point2")
                     ) -> FocalInputs:
     """Check F's shape, the principal points and the scale; for a single F also its
-    entries (a batch's entries are checked by chunk, :func:`check_chunk`)."""
-    Fa = as_float_array(F, "F")
+    entries (a batch's entries are checked by chunk, :func:`unit_chunk`)."""
+    # a float64 array needs no conversion (as_float_array costs ~1 us, a third of one F's)
+    Fa = F if type(F) is np.ndarray and F.dtype is _FLOAT64 else as_float_array(F, "F")
     if Fa.shape == (3, 3):
         F9 = _single_F(Fa)
         p1 = _point_floats(principal_point1, names[0])
