@@ -128,11 +128,19 @@ def _point_floats(p: object, name: str) -> tuple[float, float]:
     return float(a[0]), float(a[1])
 
 
+def _half_diagonal(x1: float, y1: float, x2: float, y2: float) -> float:
+    """The default scale of one pair of principal points, with the arithmetic of a batch's
+    (sqrt of squares, so that one F and the same F in a batch get the same scale to the
+    last bit; hypot only where the squares overflow)."""
+    d = 0.5 * (math.sqrt(x1 * x1 + y1 * y1) + math.sqrt(x2 * x2 + y2 * y2))
+    return d if d < math.inf else 0.5 * (math.hypot(x1, y1) + math.hypot(x2, y2))
+
+
 def _scale_batch(scale: object, p1: np.ndarray, p2: np.ndarray, n: int) -> Any:
     if scale is None:
         # half the image diagonal when the principal points are at the image centres
         if p1.ndim == 1 and p2.ndim == 1:
-            d = 0.5 * (math.hypot(p1[0], p1[1]) + math.hypot(p2[0], p2[1]))
+            d = _half_diagonal(float(p1[0]), float(p1[1]), float(p2[0]), float(p2[1]))
             return d if d > 0 else 1.0
         # sqrt of squares: pixel values cannot overflow, and np.hypot is 3x slower here
         d = 0.5 * (np.sqrt(p1[..., 0] ** 2 + p1[..., 1] ** 2)
@@ -168,7 +176,7 @@ def validate_inputs(F: object, principal_point1: object, principal_point2: objec
         p1 = _point_floats(principal_point1, names[0])
         p2 = _point_floats(principal_point2, names[1])
         if scale is None:
-            d = 0.5 * (math.hypot(*p1) + math.hypot(*p2))
+            d = _half_diagonal(*p1, *p2)
             s: Any = d if d > 0 else 1.0
         else:
             s = _explicit_scale(scale, None)

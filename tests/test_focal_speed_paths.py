@@ -1,0 +1,130 @@
+"""The fast paths of the focal entry points give the results of the plain ones: one F per
+call (Python floats) equals the same F inside a batch (numpy chunks, whose possibly
+degenerate items are classified together at the end, or the compiled blocks, which
+classify in the loop), on generic, degenerate and badly scaled F, to 1e-12."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import selfcal
+from selfcal.focal import batching, fast
+from selfcal.geometry import hat, intrinsics
+from selfcal.simulation import verging_stereo_head
+from test_focal import random_configurations, rel
+
+IDENTICAL = 1e-12
+METHODS = [(False, "newsam"), (False, "bougnoux"), (True, "newsam"), (True, "sturm")]
+
+
+def _hard_batch(rng: np.random.Generator, shared: bool, n: int = 397) -> dict[str, np.ndarray]:
+    """Generic configurations (n not a multiple of the compiled block) with every kind of
+    item the kernels treat apart: F = 0, class (i) heads, pure translations, noisy rank-3 F
+    (power steps, LAPACK), principal points at the pixel origin (the far re-solve), and
+    F at scales 1e-150 and 1e150."""
+    c = random_configurations(n, rng, shared_focal=shared, margin=0.0)
+    F = c["F"].copy()
+    top = np.abs(F[:40]).max(axis=(1, 2), keepdims=True)
+    F[:40] += top * 10.0 ** rng.uniform(-9, -4, (40, 1, 1)) * rng.normal(size=(40, 3, 3))
+    F[40:50] = 0.0
+    head = verging_stereo_head((5.0, 12.0), 0, focal=900.0).fundamental(0, 1)
+    F[50:60] = head
+    c["pp1"][50:60] = c["pp2"][50:60] = (320.0, 240.0)
+    K = intrinsics(800.0, (320.0, 240.0))
+    Ki = np.linalg.inv(K)
+    for i in range(60, 70):  # R = I
+        F[i] = Ki.T @ hat(rng.normal(size=3)) @ Ki
+    c["pp1"][60:70] = c["pp2"][60:70] = (320.0, 240.0)
+    c["pp1"][70:80] = c["pp2"][70:80] = rng.uniform(-2.0, 2.0, (10, 2))  # far from the scale
+    F[80:90] *= 1e-150
+    F[90:100] *= 1e150
+    if shared:
+        c["pp2"] = c["pp1"]
+    c["F"] = F
+    return c
+
+
+def _call(shared: bool, method: str, F: np.ndarray, p1: np.ndarray, p2: np.ndarray
+          ) -> selfcal.FocalResult:
+    if shared:
+        return selfcal.shared_focal_from_fundamental(F, p1, method, principal_point2=p2)
+    return selfcal.focal_lengths_from_fundamental(F, p1, p2, method)
+
+
+def _assert_item_equals(one: selfcal.FocalResult, batch: selfcal.FocalResult, i: int) -> None:
+    assert one.status == batch.status[i], i
+    assert one.diagnostics.configuration == batch.diagnostics.configuration[i], i
+    for name in ("f", "f1", "f2"):
+        a, b = getattr(one, name), getattr(batch, name)
+        if b is None:
+            assert a is None
+        elif a is None:
+            assert np.isnan(b[i]), (i, name)
+        else:
+            assert rel(a, b[i]) <= IDENTICAL, (i, name)
+    for k, v in one.diagnostics.scores.items():
+        w = np.ravel(batch.diagnostics[k])
+        np.testing.assert_allclose(v, w[i] if w.size > 1 else w[0], rtol=IDENTICAL, atol=0,
+                                   equal_nan=True, err_msg=f"{k} of item {i}")
+    np.testing.assert_allclose(one.diagnostics.residual, batch.diagnostics.residual[i],
+                               rtol=IDENTICAL, atol=0, equal_nan=True)
+
+
+@pytest.mark.parametrize("shared, method", METHODS)
+def test_one_F_per_call_equals_the_numpy_batch(shared: bool, method: str,
+                                               rng: np.random.Generator,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    monkeypatch.setattr(batching, "CHUNK", 64)  # degenerate items in many chunks
+    c = _hard_batch(rng, shared)
+    batch = _call(shared, method, c["F"], c["pp1"], c["pp2"])
+    statuses = set(map(str, batch.status))
+    assert "OK" in statuses and "DEGENERATE" in statuses
+    assert "pure translation" in set(batch.diagnostics.configuration)
+    for i in range(len(c["F"])):
+        one = _call(shared, method, c["F"][i], tuple(c["pp1"][i]), tuple(c["pp2"][i]))
+        _assert_item_equals(one, batch, i)
+
+
+@pytest.mark.skipif(not fast.available(), reason="numba is not installed")
+@pytest.mark.parametrize("shared, method", METHODS)
+@pytest.mark.parametrize("n", [1, 119, 121, 397])
+def test_compiled_blocks_equal_the_numpy_batch(shared: bool, method: str, n: int,
+                                               rng: np.random.Generator,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """Batches shorter than, just around and across several compiled blocks."""
+    c = _hard_batch(rng, shared)
+    order = rng.permutation(len(c["F"]))[:n]  # the special items anywhere in the blocks
+    F, p1, p2 = c["F"][order], c["pp1"][order], c["pp2"][order]
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    ref = _call(shared, method, F, p1, p2)
+    monkeypatch.setenv("SELFCAL_NUMBA", "1")
+    monkeypatch.setattr(fast, "MIN_BATCH", 1)
+    got = _call(shared, method, F, p1, p2)
+    assert np.array_equal(got.status, ref.status)
+    assert np.array_equal(got.diagnostics.configuration, ref.diagnostics.configuration)
+    assert np.array_equal(got.diagnostics.message, ref.diagnostics.message)
+    for name in ("f", "f1", "f2"):
+        a, b = getattr(got, name), getattr(ref, name)
+        if a is not None:
+            assert np.array_equal(np.isnan(a), np.isnan(b))
+            assert np.all(rel(a[~np.isnan(a)], b[~np.isnan(b)]) <= IDENTICAL)
+    for k, v in ref.diagnostics.scores.items():
+        np.testing.assert_allclose(got.diagnostics[k], v, rtol=IDENTICAL, atol=0,
+                                   equal_nan=True, err_msg=k)
+
+
+def test_batch_validation_reads_every_chunk(rng: np.random.Generator,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """The reused chunk buffer: a bad item in the last, shorter chunk is still found."""
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    monkeypatch.setattr(batching, "CHUNK", 64)
+    c = random_configurations(200, rng)
+    F = c["F"].copy()
+    F[199, 2, 2] = np.nan
+    with pytest.raises(selfcal.InputError, match="1 NaN or inf"):
+        selfcal.focal_lengths_from_fundamental(F, c["pp1"], c["pp2"])
+    F[199] = np.diag([1.0, 2.0, 3.0])
+    with pytest.raises(selfcal.InputError, match=r"rank 3 at indices \[199\]"):
+        selfcal.focal_lengths_from_fundamental(F, c["pp1"], c["pp2"])
