@@ -1,14 +1,18 @@
 """The optional compiled path (``pip install selfcal[fast]``, numba): a batch in one loop
-over its matrices, each matrix's validation, conditioning and closed form in registers.
+over its matrices, each matrix's validation, conditioning, closed form and classification
+in registers, several matrices per instruction.
 
 Nothing here is a second implementation: numba compiles the same kernel functions the numpy
 and float paths run (:mod:`~selfcal.focal.conditioning`, :mod:`~selfcal.focal._svd`, the
-method modules, the cores of :mod:`~selfcal.focal.classify`) with a scalar back end, so the
-results equal the numpy path's to rounding (the tests hold them to 1e-12). Matrices that
-need more than the common path (a rank-3 F that needs power steps or LAPACK, a possibly
-degenerate configuration) are flagged and handed back to the numpy path, as are all calls
-when numba is not installed, when the batch is below :data:`MIN_BATCH`, or when the
-environment variable ``SELFCAL_NUMBA=0`` is set.
+method modules, the cores and outcome decisions of :mod:`~selfcal.focal.classify`) with a
+scalar back end, so the results equal the numpy path's to rounding (the tests hold them to
+1e-12). The loop runs in blocks of :data:`BLOCK` matrices copied into a local buffer and
+solved into another: with no other memory in the loop body the compiler needs no aliasing
+checks and vectorizes it (4 matrices per AVX2 instruction: 2-3x faster than one at a time).
+The rare possibly degenerate two-focal items are classified in a scalar pass over each
+block. Matrices that need power steps or LAPACK (a rank-3 F) are handed back to the numpy
+path, as are all calls when numba is not installed, when the batch is below
+:data:`MIN_BATCH`, or when the environment variable ``SELFCAL_NUMBA=0`` is set.
 """
 
 from __future__ import annotations
@@ -54,7 +58,8 @@ def enabled(n: int) -> bool:
 
 
 def _compile() -> dict[str, Any]:
-    """Register the kernel functions with numba and compile the three loops (once)."""
+    """Register the kernel functions with numba and define the four loops (compiled once, at
+    their first call)."""
     if _LOOPS:
         return _LOOPS
     import numba
