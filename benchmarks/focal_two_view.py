@@ -24,7 +24,9 @@ Tables:
   in the same run (``x_poselib``): batched (one call on N = 1e5 and 1e6 matrices, end to end
   with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled; and
   one F per call (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
-  core. Best of 3 runs.
+  core. Best of 5 runs (one F per call: of 3). PoseLib is timed before every group of rows
+  and every ratio uses its best rate of the whole run (on a shared machine a slow PoseLib
+  measurement would otherwise inflate the ratios of its group).
 """
 
 from __future__ import annotations
@@ -244,7 +246,7 @@ def mu_roots(n: int, rng: np.random.Generator) -> list[dict]:
              "recovered_exactly": int(np.sum(np.abs(r.f[quad] / f[quad] - 1) < 1e-9))}]
 
 
-def _best_rate(fn: Any, n: int, repeats: int = 3) -> float:
+def _best_rate(fn: Any, n: int, repeats: int = 5) -> float:
     """Solves per CPU second of this process, best of ``repeats`` after one warm-up (CPU
     time is what one core delivers when other processes share the machine)."""
     fn()
@@ -267,7 +269,7 @@ BATCH_CALLS = {
 def _poselib_rate(Fc: list[np.ndarray]) -> float:
     pp = np.array(PP)
     return _best_rate(lambda: [poselib.focals_from_fundamental(G, pp, pp) for G in Fc],
-                      len(Fc), 3)
+                      len(Fc), 5)
 
 
 def _each(call: Any, Fc: list[np.ndarray]) -> list[Any]:
@@ -276,49 +278,54 @@ def _each(call: Any, Fc: list[np.ndarray]) -> list[Any]:
 
 def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) -> list[dict]:
     """Side by side in one run: PoseLib's per-call rate (measured again before every group
-    of rows, so each ratio compares numbers taken minutes apart at most), ours batched on
-    numpy (``SELFCAL_NUMBA=0``) and compiled (numba, when installed; compilation excluded,
-    it is timed once in ``compile_s``), and ours one F per call."""
+    of rows; the ratios use its best), ours batched on numpy (``SELFCAL_NUMBA=0``) and
+    compiled (numba, when installed; compilation excluded, it is timed once in
+    ``compile_s``), and ours one F per call."""
     F, _, _ = random_F(max(sizes), rng)
     Fc = list(F[:n_call])
     rows = []
+    refs: list[float] = []
 
-    def row(path: str, method: str, n: int, rate: float, ref: float, **extra: Any) -> None:
+    def measure_poselib() -> None:
+        if poselib is not None:
+            refs.append(_poselib_rate(Fc))
+
+    def row(path: str, method: str, n: int, rate: float, **extra: Any) -> None:
         rows.append({"path": path, "method": method, "n": n, "M_solves_per_cpu_s": rate / 1e6,
-                     "us_per_solve": 1e6 / rate,
-                     "x_poselib": rate / ref if ref else None, **extra})
+                     "us_per_solve": 1e6 / rate, "x_poselib": None, **extra})
 
-    ref = _poselib_rate(Fc) if poselib is not None else 0.0
-    if poselib is not None:
-        row("per call", "poselib", n_call, ref, ref)
     previous = os.environ.get("SELFCAL_NUMBA")
     try:
         for n in sizes:
             G = F[:n]
-            if poselib is not None:
-                ref = _poselib_rate(Fc)
+            measure_poselib()
             for label, call in BATCH_CALLS.items():
                 os.environ["SELFCAL_NUMBA"] = "0"
-                row("batch numpy", label, n, _best_rate(partial(call, G), n), ref)
+                row("batch numpy", label, n, _best_rate(partial(call, G), n))
                 os.environ["SELFCAL_NUMBA"] = "1"
                 if fast.enabled(n):
                     t0 = time.perf_counter()
                     call(G[:fast.MIN_BATCH])
                     compile_s = time.perf_counter() - t0
-                    row("batch numba", label, n, _best_rate(partial(call, G), n), ref,
+                    row("batch numba", label, n, _best_rate(partial(call, G), n),
                         compile_s=round(compile_s, 2))
     finally:
         if previous is None:
             os.environ.pop("SELFCAL_NUMBA", None)
         else:
             os.environ["SELFCAL_NUMBA"] = previous
-    if poselib is not None:
-        ref = _poselib_rate(Fc)
+    measure_poselib()
     for label, call in BATCH_CALLS.items():
-        row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 2), ref)
+        row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 3))
     if poselib is not None:
         row("per call", "poselib-iterative", n_call,
-            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call, 2), ref)
+            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call, 3))
+        best = max(refs)
+        rows.insert(0, {"path": "per call", "method": "poselib", "n": n_call,
+                        "M_solves_per_cpu_s": best / 1e6, "us_per_solve": 1e6 / best,
+                        "x_poselib": 1.0})
+        for r in rows:
+            r["x_poselib"] = r["M_solves_per_cpu_s"] * 1e6 / best
     return rows
 
 
