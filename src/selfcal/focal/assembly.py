@@ -58,8 +58,9 @@ def _summary(v: Any, method: str, solver: str) -> str:
 def _filled(table: np.ndarray, n: int, idx: np.ndarray, codes: np.ndarray) -> np.ndarray:
     """``table[code]`` for a batch of ``n`` that is OK except at ``idx`` (fill, then fix: 2x
     faster than indexing an object table everywhere)."""
-    out = np.empty(n, dtype=object)
-    out[:] = table[OK]
+    out = np.empty(n, dtype=object)  # numpy fills it with None
+    if table[OK] is not None:
+        out[:] = table[OK]
     out[idx] = table[codes]
     return out
 
