@@ -235,7 +235,10 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     rows = F.reshape(n, 9)  # a view for a contiguous stack
     P1 = np.broadcast_to(p1, (n, 2))
     P2 = np.broadcast_to(p2, (n, 2))
-    S = np.broadcast_to(np.asarray(s, dtype=np.float64), (n,))
+    # one array type for a scalar and a per-item scale (the far re-solve's): each type of
+    # argument is another compilation of several seconds
+    S = np.empty(n)
+    S[:] = s
     if request.shared_focal:
         extra = NEWSAM_SCORES if request.method == "newsam" else STURM_SCORES
         names = SharedValues._fields[:_SHARED] + extra
