@@ -12,7 +12,7 @@ import numpy as np
 
 from . import fast
 from ._backend import NUMPY, SCALAR
-from .classify import OK, Request, SharedValues, TwoFocalValues, evaluate
+from .classify import OK, PENDING, Request, SharedValues, TwoFocalValues, evaluate
 from .conditioning import prepare
 from .inputs import FocalInputs, clearly_rank3_conditioned, raise_rank3, unit_chunk
 
@@ -56,11 +56,11 @@ def _dtype(name: str, x: Any) -> Any:
     return bool if np.asarray(x).dtype == bool else np.float64
 
 
-def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
-                  ) -> Values:
-    """The kernel record of a batch: compiled when :func:`selfcal.focal.fast.enabled`, the
-    items it leaves (and everything otherwise) on numpy."""
-    if not fast.enabled(F.shape[0]):
+def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
+                  compiled: bool) -> Values:
+    """The kernel record of a batch: compiled when ``compiled``, the items it leaves (and
+    everything otherwise) on numpy."""
+    if not compiled:
         return _solve_numpy(F, p1, p2, s, request)
     fields, rest = fast.solve_compiled(F, p1, p2, s, request)
     if rest.size:
@@ -74,30 +74,40 @@ def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request
     return kind(**fields)
 
 
-def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request
-                 ) -> Values:
+def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
+                 defer: bool = True) -> Values:
+    """The kernel record of a batch on numpy, chunk by chunk; the possibly degenerate items
+    of every chunk are classified together at the end (``defer``)."""
     n = F.shape[0]
     Fv = F.reshape(n, 9)
     cols = _columns(p1) + _columns(p2)
     sv = float(s) if np.ndim(s) == 0 else np.ascontiguousarray(s, dtype=np.float64)
     out: dict[str, np.ndarray] = {}
+    buf = np.empty((9, min(n, CHUNK)))
     with np.errstate(all="ignore"):
         for start in range(0, n, CHUNK):
             sl = slice(start, min(start + CHUNK, n))
-            F9 = np.ascontiguousarray(Fv[sl].T)  # this chunk's own copy, unit-scaled in place
-            norm2 = unit_chunk(F9, F)
+            F9 = buf[:, :sl.stop - start]  # this chunk's unit-scaled rows (the transpose)
+            norm2 = unit_chunk(Fv[sl].T, F, F9)
             args = [c if isinstance(c, float) else c[sl] for c in cols]
             s_sl = sv if isinstance(sv, float) else sv[sl]
             c = prepare(NUMPY, F9, *args, s_sl)
             if np.any(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2)):
                 raise_rank3(F)
-            v = evaluate(NUMPY, c, F9, s_sl, request)
+            v = evaluate(NUMPY, c, F9, s_sl, request, defer=defer)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))
                        for k, x in v._asdict().items() if x is not None and k != "scale"}
             for k, a in out.items():
                 a[sl] = getattr(v, k)
     out["scale"] = np.broadcast_to(sv, (n,)).copy()
+    pending = np.flatnonzero(out["code"] == PENDING) if defer else ()
+    if len(pending):
+        again = _solve_numpy(F[pending], p1 if p1.ndim == 1 else p1[pending],
+                             p2 if p2.ndim == 1 else p2[pending],
+                             sv if isinstance(sv, float) else sv[pending], request, False)
+        for k, a in out.items():
+            a[pending] = getattr(again, k)
     return type(v)(**out)
 
 
@@ -107,14 +117,15 @@ def solve(inputs: FocalInputs, request: Request) -> Values:
     if not inputs.batch:
         return _solve_single(inputs, request)
     F, p1, p2 = inputs.F, inputs.p1, inputs.p2
-    v = _solve_chunks(F, p1, p2, inputs.scale, request)
+    compiled = fast.enabled(F.shape[0])  # the re-solve below too, whatever its size
+    v = _solve_chunks(F, p1, p2, inputs.scale, request, compiled)
     if inputs.auto_scale:
         far = np.flatnonzero(v.far & (v.code == OK))
         if far.size:
             sub = type(v)(*(x[far] if isinstance(x, np.ndarray) else x for x in v))
             again = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
                                   p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
-                                  request)
+                                  request, compiled)
             good = again.code == OK
             keep = far[good]
             for k, x in v._asdict().items():

@@ -18,6 +18,7 @@ __all__ = ["FocalInputs", "clearly_rank3", "clearly_rank3_conditioned", "raise_r
            "threshold_value", "unit_chunk", "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
+_FLOAT64 = np.dtype(np.float64)
 
 
 class FocalInputs(NamedTuple):
@@ -48,16 +49,18 @@ def _rank3_error(where: str = "") -> InputError:
                       f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
 
 
-def unit_chunk(F9: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Check a chunk ``F9`` (9, m) of the stack ``F`` finite and divide each matrix by its
-    largest magnitude in place (the kernels square entries; F is defined up to scale, so
-    1e-200 F and 1e160 F must not under- or overflow). Returns ``||F9||_F^2`` per matrix,
-    for :func:`clearly_rank3_conditioned`. Raises InputError naming the bad entries."""
-    top = np.abs(F9).max(axis=0)  # NaN propagates, inf reaches it
+def unit_chunk(F9: np.ndarray, F: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Check a chunk ``F9`` (9, m) of the stack ``F`` (any strides: a transposed view) finite
+    and divide each matrix by its largest magnitude, into ``out`` (9, m) (the kernels square
+    entries; F is defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow).
+    Returns ``||F9||_F^2`` per matrix, for :func:`clearly_rank3_conditioned`. Raises
+    InputError naming the bad entries. ``out`` is the caller's buffer, reused chunk after
+    chunk: a fresh (9, m) array per chunk costs more than the arithmetic (page faults)."""
+    top = np.abs(F9, out=out).max(axis=0)  # NaN propagates, inf reaches it
     if not np.isfinite(top).all():
         require_finite(F, "F")
-    np.divide(F9, np.where(top > 0.0, top, 1.0), out=F9)
-    return np.einsum("ij,ij->j", F9, F9)
+    np.divide(F9, np.where(top > 0.0, top, 1.0), out=out)
+    return np.einsum("ij,ij->j", out, out)
 
 
 def clearly_rank3_conditioned(dec: Decomposition, k2: Any, s: Any, norm2: Any) -> Any:
@@ -125,11 +128,19 @@ def _point_floats(p: object, name: str) -> tuple[float, float]:
     return float(a[0]), float(a[1])
 
 
+def _half_diagonal(x1: float, y1: float, x2: float, y2: float) -> float:
+    """The default scale of one pair of principal points, with the arithmetic of a batch's
+    (sqrt of squares, so that one F and the same F in a batch get the same scale to the
+    last bit; hypot only where the squares overflow)."""
+    d = 0.5 * (math.sqrt(x1 * x1 + y1 * y1) + math.sqrt(x2 * x2 + y2 * y2))
+    return d if d < math.inf else 0.5 * (math.hypot(x1, y1) + math.hypot(x2, y2))
+
+
 def _scale_batch(scale: object, p1: np.ndarray, p2: np.ndarray, n: int) -> Any:
     if scale is None:
         # half the image diagonal when the principal points are at the image centres
         if p1.ndim == 1 and p2.ndim == 1:
-            d = 0.5 * (math.hypot(p1[0], p1[1]) + math.hypot(p2[0], p2[1]))
+            d = _half_diagonal(float(p1[0]), float(p1[1]), float(p2[0]), float(p2[1]))
             return d if d > 0 else 1.0
         # sqrt of squares: pixel values cannot overflow, and np.hypot is 3x slower here
         d = 0.5 * (np.sqrt(p1[..., 0] ** 2 + p1[..., 1] ** 2)
@@ -157,14 +168,15 @@ def validate_inputs(F: object, principal_point1: object, principal_point2: objec
                                                              "principal_point2")
                     ) -> FocalInputs:
     """Check F's shape, the principal points and the scale; for a single F also its
-    entries (a batch's entries are checked by chunk, :func:`check_chunk`)."""
-    Fa = as_float_array(F, "F")
+    entries (a batch's entries are checked by chunk, :func:`unit_chunk`)."""
+    # a float64 array needs no conversion (as_float_array costs ~1 us, a third of one F's)
+    Fa = F if type(F) is np.ndarray and F.dtype is _FLOAT64 else as_float_array(F, "F")
     if Fa.shape == (3, 3):
         F9 = _single_F(Fa)
         p1 = _point_floats(principal_point1, names[0])
         p2 = _point_floats(principal_point2, names[1])
         if scale is None:
-            d = 0.5 * (math.hypot(*p1) + math.hypot(*p2))
+            d = _half_diagonal(*p1, *p2)
             s: Any = d if d > 0 else 1.0
         else:
             s = _explicit_scale(scale, None)
