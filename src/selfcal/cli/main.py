@@ -21,7 +21,8 @@ from ._common import (
 )
 
 # Each module defines ``register(subparsers)``, which adds its parser with ``func=run``.
-SUBCOMMANDS = ("calibrate", "demo", "focal", "kruppa", "rotating", "reproduce", "batch")
+SUBCOMMANDS = ("calibrate", "demo", "focal", "kruppa", "rotating", "reproduce", "batch",
+               "undistort")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,5 +1,6 @@
 """Geometric primitives: no estimation here. Conventions in :mod:`selfcal.geometry.epipolar`."""
 
+from .camera import CAMERA_MODELS, Camera
 from .conics import (
     bilinear_row,
     congruence_rows,
@@ -49,6 +50,8 @@ from .normalization import (
 from .rotation import axis_angle_from_rotation, hat, rotation_about, rotation_from_axis_angle, vee
 
 __all__ = [
+    "CAMERA_MODELS",
+    "Camera",
     "axis_angle_from_rotation",
     "bilinear_row",
     "chirality_mask",
