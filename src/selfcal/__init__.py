@@ -27,6 +27,7 @@ from .kruppa import (
     renormalize_fundamental,
     select_by_chirality,
 )
+from .multiview import MultiViewOptions, ViewsCalibration, calibrate_views
 from .pipeline import CalibrationOptions, ImageCalibration, calibrate_images
 from .refinement import estimate_focal_lengths, refine_calibration
 from .results import (
@@ -53,6 +54,8 @@ from .twoview import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "MultiViewOptions",
+    "ViewsCalibration",
     "Calibration",
     "CalibrationOptions",
     "Candidate",
@@ -74,6 +77,7 @@ __all__ = [
     "__version__",
     "build_tracks",
     "calibrate_images",
+    "calibrate_views",
     "calibrate_kruppa",
     "calibrate_rotating",
     "classify_motion",
