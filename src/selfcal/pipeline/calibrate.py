@@ -118,8 +118,9 @@ class CalibrationOptions:
         independent constraints on the DIAC (5 = all its degrees of freedom).
     camera_model : {"auto", "SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"}
         COLMAP's names. ``"auto"`` keeps the radial distortion terms the views determine
-        (:func:`select_camera_model`); a name forces that model. Applies to the bundle
-        adjustment of a shared focal length with pairs that inform K.
+        (:func:`select_camera_model`), from three views on (two views do not separate the
+        distortion from f); a name forces that model. Applies to the bundle adjustment of a
+        shared focal length with pairs that inform K.
     """
 
     shared_focal: bool = True
@@ -589,8 +590,10 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
         return None
     sweep = sweep_focal_lengths(size)
     lo, hi = min(sweep) / 1.5, max(sweep) * 1.5
+    # only the pairs that inform K alone: the others' closed forms are noise near a critical
+    # configuration, and a start from them costs a registration round
     pair_f = [r.f for r in (p.report for p in usable)
-              if r.f is not None and np.isfinite(r.f) and lo <= r.f <= hi]
+              if r.used and r.f is not None and np.isfinite(r.f) and lo <= r.f <= hi]
     hyps = [float(np.median(pair_f))] if pair_f else []
 
     def poses_at(K: np.ndarray) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
@@ -768,7 +771,10 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
             sd = ref.std
             if ref.note:
                 scores["notes"].append(ref.note)
-            if shared and cal and opts.camera_model != "SIMPLE_PINHOLE":
+            # two views do not separate the distortion from f and the motion (the forced
+            # models still apply)
+            if shared and cal and opts.camera_model != "SIMPLE_PINHOLE" and (
+                    len(covered) >= 3 or opts.camera_model != "auto"):
                 camera_model, chosen, model_notes = select_camera_model(
                     _bundle_tracks(tracks, opts)[0], cal, opts)
                 scores["camera_model_selection"] = model_notes
