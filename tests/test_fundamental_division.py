@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from selfcal import InputError, Status
+from selfcal.fundamental import sampson_error
 from selfcal.fundamental.division import (
     division_fundamental_9pt,
     estimate_fundamental_division,
     undistort_division,
 )
-from selfcal.fundamental import sampson_error
 from selfcal.simulation import general_motion
 
 SIZE = (640, 480)
