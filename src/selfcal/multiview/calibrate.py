@@ -223,7 +223,8 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
                  gen: np.random.Generator) -> _Reconstruction:
     """Register at ``f0`` and bundle-adjust with f free, repeated at the refined f while more
     views register (on :data:`QUICK_TRACKS_FRACTION` of the tracks: the rounds only move f
-    and the poses near the optimum), then the full adjustment from the best round."""
+    and the poses near the optimum), then the full adjustment from the best round; when
+    :data:`SETTLED_FRACTION` of the views register at once, the full adjustment directly."""
     f = f0
     tau = opts.registration_threshold
     quick = max(opts.max_tracks // QUICK_TRACKS_FRACTION, 100)
@@ -242,12 +243,21 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
                                       _robust_cost(tracks, None, kept, None, tau),
                                       f"only {n} views could be registered at f = {f:.0f} px")
             break
+        # most views registered already: no round will add many, so adjust in full at once
+        final = n >= SETTLED_FRACTION * tracks.num_views
         try:
-            _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t, quick,
-                                max(opts.bundle_max_iterations // 2, 10))
-            if not cal:  # the quick adjustment is not the judge: the full one is
-                _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t,
-                                    opts.max_tracks, opts.bundle_max_iterations)
+            cal = None
+            if not final:
+                _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t, quick,
+                                    max(opts.bundle_max_iterations // 2, 10))
+            if cal is None or not cal:  # the quick adjustment is not the judge
+                sub, kept_full, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t,
+                                              opts.max_tracks, opts.bundle_max_iterations)
+                if final and cal:
+                    return _Reconstruction(f0, source, cal, sub, kept_full, reg.unregistered,
+                                           _robust_cost(tracks, sub, kept_full, cal, tau),
+                                           status=Status.OK,
+                                           R=np.stack([r for r, _ in cal.poses]))
         except InputError as exc:
             failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
                                       _robust_cost(tracks, None, kept, None, tau),

@@ -22,7 +22,7 @@ __all__ = ["FocalProfile", "focal_profile"]
 #: Default half-width of the profile grid, in log f (0.35: f / 1.42 to f * 1.42).
 PROFILE_SPAN = 0.35
 #: Default number of grid points over that span (plus three each side at 1, 2, 3 sigmas).
-PROFILE_POINTS = 9
+PROFILE_POINTS = 7
 #: A flat profile: the cost at both ends of the grid is within this many units of chi-square
 #: (sigma^2) of the minimum.
 FLAT_DELTA_CHI2 = 4.0
