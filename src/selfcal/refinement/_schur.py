@@ -29,22 +29,26 @@ MAX_DAMPING = 1e12
 POINT_ITERATIONS = 1
 
 
+def rho(z: np.ndarray, loss: str) -> np.ndarray:
+    """least_squares' loss ``rho(z)`` of squared scaled residuals ``z``."""
+    if loss == "linear":
+        return z
+    if loss == "huber":
+        return np.where(z <= 1.0, z, 2.0 * np.sqrt(np.maximum(z, 1.0)) - 1.0)
+    if loss == "soft_l1":
+        return 2.0 * (np.sqrt(1.0 + z) - 1.0)
+    if loss == "cauchy":
+        return np.log1p(z)
+    if loss == "arctan":
+        return np.arctan(z)
+    raise ValueError(loss)  # validated by the caller
+
+
 def robust_cost(r: np.ndarray, loss: str, f_scale: float) -> float:
     """``0.5 sum f_scale^2 rho((r / f_scale)^2)`` with least_squares' loss ``rho``."""
     if loss == "linear":
         return float(0.5 * np.sum(r * r))
-    z = (r / f_scale) ** 2
-    if loss == "huber":
-        rho = np.where(z <= 1.0, z, 2.0 * np.sqrt(np.maximum(z, 1.0)) - 1.0)
-    elif loss == "soft_l1":
-        rho = 2.0 * (np.sqrt(1.0 + z) - 1.0)
-    elif loss == "cauchy":
-        rho = np.log1p(z)
-    elif loss == "arctan":
-        rho = np.arctan(z)
-    else:
-        raise ValueError(loss)  # validated by the caller
-    return float(0.5 * f_scale**2 * np.sum(rho))
+    return float(0.5 * f_scale**2 * np.sum(rho((r / f_scale) ** 2, loss)))
 
 
 class _Layout:
@@ -152,26 +156,8 @@ class _Normal:
 def _point_costs(p: Problem, r: np.ndarray, loss: str, f_scale: float) -> np.ndarray:
     """Robust cost of each point's observations (per residual coordinate, summed)."""
     rr = r.reshape(-1, 2)
-    if loss == "linear":
-        c = np.sum(rr * rr, axis=1)
-    else:
-        c = _per_coordinate_cost(rr, loss, f_scale)
+    c = f_scale**2 * np.sum(rho((rr / f_scale) ** 2, loss), axis=1)
     return np.bincount(p.point, weights=c, minlength=p.num_points)
-
-
-def _per_coordinate_cost(rr: np.ndarray, loss: str, f_scale: float) -> np.ndarray:
-    z = (rr / f_scale) ** 2
-    if loss == "huber":
-        rho = np.where(z <= 1.0, z, 2.0 * np.sqrt(np.maximum(z, 1.0)) - 1.0)
-    elif loss == "soft_l1":
-        rho = 2.0 * (np.sqrt(1.0 + z) - 1.0)
-    elif loss == "cauchy":
-        rho = np.log1p(z)
-    elif loss == "arctan":
-        rho = np.arctan(z)
-    else:
-        raise ValueError(loss)
-    return f_scale**2 * np.sum(rho, axis=1)
 
 
 def refine_points(p: Problem, x: np.ndarray, r: np.ndarray, loss: str, f_scale: float,
