@@ -8,8 +8,7 @@ import pytest
 
 from selfcal import CalibrationOptions, InputError
 from selfcal.datasets.io import colmap_camera, write_opencv_camera
-from selfcal.pipeline.calibrate import select_camera_model
-from selfcal.refinement import refine_calibration
+from selfcal.refinement import refine_calibration, select_camera_model
 from selfcal.refinement._bundle import Problem, intrinsics_model
 from selfcal.simulation.motions import look_at
 from selfcal.tracks import Tracks
@@ -94,7 +93,7 @@ def test_auto_keeps_the_pinhole_on_undistorted_views():
         tracks, K, poses = _distorted_tracks(0.0, 0.0, 0.5, 100 + seed, views=6, n=100)
         pinhole = refine_calibration(tracks, {"K": K, "poses": poses}, model="f")
         assert pinhole, pinhole.diagnostics.message
-        name, cal, notes = select_camera_model(tracks, pinhole, CalibrationOptions())
+        name, cal, notes = select_camera_model(tracks, pinhole)
         kept.append(name)
         assert (cal is pinhole) == (name == "SIMPLE_PINHOLE")
     assert kept.count("SIMPLE_PINHOLE") >= 19, kept
@@ -103,12 +102,11 @@ def test_auto_keeps_the_pinhole_on_undistorted_views():
 def test_auto_keeps_a_strong_k1():
     tracks, K, poses = _distorted_tracks(-0.25, 0.0, 0.5, 3, views=6, n=100)
     pinhole = refine_calibration(tracks, {"K": K, "poses": poses}, model="f")
-    name, cal, notes = select_camera_model(tracks, pinhole, CalibrationOptions())
+    name, cal, notes = select_camera_model(tracks, pinhole)
     assert name in ("SIMPLE_RADIAL", "RADIAL"), notes
     assert abs(cal.diagnostics.scores["parameters"]["k1"] + 0.25) < 0.05
     assert abs(cal.K[0, 0] / 600.0 - 1) < 0.01
-    forced, _, _ = select_camera_model(tracks, pinhole,
-                                       CalibrationOptions(camera_model="SIMPLE_RADIAL"))
+    forced, _, _ = select_camera_model(tracks, pinhole, "SIMPLE_RADIAL")
     assert forced == "SIMPLE_RADIAL"
 
 

@@ -32,7 +32,7 @@ from ..degeneracy import count_kruppa_constraints
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
 from ..multiview import MultiViewOptions, calibrate_views, sweep_focal_lengths
-from ..refinement import focal_profile, refine_calibration
+from ..refinement import CAMERA_MODELS, focal_profile, refine_calibration, select_camera_model
 from ..results import Calibration, Diagnostics, Status
 from ..rotation import calibrate_rotating
 from ..threads import limit_threads
@@ -118,9 +118,9 @@ class CalibrationOptions:
         independent constraints on the DIAC (5 = all its degrees of freedom).
     camera_model : {"auto", "SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"}
         COLMAP's names. ``"auto"`` keeps the radial distortion terms the views determine
-        (:func:`select_camera_model`), from three views on (two views do not separate the
-        distortion from f); a name forces that model. Applies to the bundle adjustment of a
-        shared focal length with pairs that inform K.
+        (:func:`selfcal.refinement.select_camera_model`), from three views on (two views do
+        not separate the distortion from f); a name forces that model. Applies to the bundle
+        adjustment of a shared focal length with pairs that inform K.
     """
 
     shared_focal: bool = True
@@ -275,60 +275,6 @@ def _pair_poses(pairs: list[ImagePair], K0s: np.ndarray, kept: np.ndarray
         if g.R is not None and g.t is not None:
             out[(new_id[p.i], new_id[p.j])] = (g.R, g.t)
     return out
-
-
-#: The camera models of ``CalibrationOptions.camera_model`` (COLMAP's names) and the
-#: bundle-adjustment model of each, in the order ``"auto"`` tries them.
-CAMERA_MODELS = {"SIMPLE_PINHOLE": "f", "SIMPLE_RADIAL": "f+k1", "RADIAL": "f+k1k2"}
-#: ``"auto"`` keeps a distortion term only if it is this many standard deviations from 0 ...
-RADIAL_SIGNIFICANCE = 3.0
-
-
-def select_camera_model(tracks: Tracks, pinhole: Calibration, options: CalibrationOptions
-                        ) -> tuple[str, Calibration, list[dict[str, Any]]]:
-    """The camera model the views determine, from a pinhole bundle adjustment.
-
-    ``options.camera_model`` names one (the bundle adjustment of that model, started from
-    the pinhole's poses), or ``"auto"``: radial terms are added one at a time (k1, then k2)
-    while the new term is :data:`RADIAL_SIGNIFICANCE` standard deviations from 0 and the
-    residual sum of squares drops by more than the Bayesian information criterion's
-    penalty for one parameter (``ln m`` times the noise variance, ``m`` residuals).
-
-    Returns ``(name, calibration, notes)``: the pinhole itself when nothing is kept.
-    """
-    order = list(CAMERA_MODELS)
-    wanted = options.camera_model
-    targets = order[1:] if wanted == "auto" else [wanted]
-    current, name = pinhole, "SIMPLE_PINHOLE"
-    notes: list[dict[str, Any]] = []
-    for target in targets:
-        try:
-            cal = refine_calibration(tracks, {"K": current.K, "poses": current.poses},
-                                     model=CAMERA_MODELS[target],
-                                     max_iterations=options.bundle_max_iterations)
-        except InputError as exc:
-            notes.append({"model": target, "kept": False, "why": str(exc)})
-            break
-        if not cal:
-            notes.append({"model": target, "kept": False, "why": cal.diagnostics.message})
-            break
-        sc, cur = cal.diagnostics.scores, current.diagnostics.scores
-        term = "k1" if target == "SIMPLE_RADIAL" else "k2"
-        value, std = float(sc["parameters"][term]), float(sc["std"][term])
-        m = 2 * int(sc["num_inliers"])
-        rss_new = float(sc["sigma"]) ** 2 * int(sc["dof"])
-        # the pinhole's residuals over the same number of observations
-        rss_old = float(cur["sigma"]) ** 2 * int(sc["dof"])
-        drop = (rss_old - rss_new) / max(float(sc["sigma"]) ** 2, 1e-300)
-        keep = wanted != "auto" or (abs(value) > RADIAL_SIGNIFICANCE * std
-                                     and drop > np.log(max(m, 2)))
-        notes.append({"model": target, "kept": bool(keep), term: value, f"{term}_std": std,
-                      "chi2_drop": drop, "bic_penalty": float(np.log(max(m, 2))),
-                      "f": float(cal.K[0, 0])})
-        if not keep:
-            break
-        current, name = cal, target
-    return name, current, notes
 
 
 def _bundle_tracks(tracks: Tracks, options: CalibrationOptions) -> tuple[Tracks, np.ndarray]:
@@ -776,7 +722,8 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
             if shared and cal and opts.camera_model != "SIMPLE_PINHOLE" and (
                     len(covered) >= 3 or opts.camera_model != "auto"):
                 camera_model, chosen, model_notes = select_camera_model(
-                    _bundle_tracks(tracks, opts)[0], cal, opts)
+                    _bundle_tracks(tracks, opts)[0], cal, opts.camera_model,
+                    max_iterations=opts.bundle_max_iterations)
                 scores["camera_model_selection"] = model_notes
                 if chosen is not cal:
                     ref = _refined(chosen)
