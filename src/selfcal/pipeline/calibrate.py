@@ -414,7 +414,7 @@ def calibrate_images(paths: str | Path | Sequence[str | Path | np.ndarray] | Non
     >>> import selfcal
     >>> result = selfcal.calibrate_images()              # the bundled example  # doctest: +SKIP
     >>> bool(result), round(result.f)                                     # doctest: +SKIP
-    (True, 565)
+    (True, 542)
     >>> opts = selfcal.CalibrationOptions(prior_focal=550.0)
     >>> opts.shared_focal, opts.two_view.homography_ratio
     (True, 0.8)
