@@ -235,6 +235,25 @@ def test_temple_sparse_ring_refuses_or_covers_its_error(shared_data):
     _assert_refused_or_covered(r, t.focal)
 
 
+def test_the_temple_ring_is_calibrated_from_all_its_views(shared_data):
+    """No pair of the 16-view ring informs K; the views together do (issue 11's target:
+    within 2 % and 3 reported sigmas), and the first 8 within 4 %."""
+    t = load_temple_ring(shared_data)
+    r = selfcal.calibrate_images(t.images, progress=False)
+    assert r, r.reason
+    assert not any(p.used for p in r.pairs)
+    assert "multi-view" in r.method and r.focal_profile
+    assert abs(r.f / t.focal - 1) < 0.02 and abs(r.f - t.focal) < 3 * r.f_std, r.reason
+    r8 = selfcal.calibrate_images(t.images[:8], progress=False)
+    assert r8, r8.reason
+    assert abs(r8.f / t.focal - 1) < 0.04, r8.reason
+    # the true principal point given: still no wrong confident answer
+    pp = (float(t.K[0, 0, 2]), float(t.K[0, 1, 2]))
+    rp = selfcal.calibrate_images(t.images, selfcal.CalibrationOptions(principal_point=pp),
+                                  progress=False)
+    _assert_refused_or_covered(rp, t.focal)
+
+
 def test_uzh_pair_within_3_percent_of_its_k(shared_data):
     u = load_uzh_pair(shared_data)
     pp = (u.K[0, 2], u.K[1, 2])
