@@ -129,9 +129,16 @@ def test_select_pairs():
     assert select_pairs(3) == [(0, 1), (0, 2), (1, 2)]
     assert len(select_pairs(10)) == 45
     assert len(select_pairs(20)) == 190  # unordered photos: every pair up to 20 images
-    many = select_pairs(21)
-    assert all(0 < j - i <= 3 for i, j in many)
-    assert len(select_pairs(5, sequential=True)) == 4 + 3 + 2
+    n = 60
+    many = select_pairs(n)
+    assert len(set(many)) == len(many) and all(0 <= i < j < n for i, j in many)
+    assert all((i, i + d) in many for i in range(n - 3) for d in (1, 2, 3))  # the window
+    assert {(0, n - 1), (0, n - 2), (1, n - 1)} <= set(many)  # the loop closes
+    far = [j - i for i, j in many if 3 < j - i < n - 3]
+    assert far and max(far) > n // 2  # long-range partners tie distant parts
+    assert len(many) < 12 * n  # linear in the number of views
+    video = select_pairs(5, sequential=True)  # a short video: window and loop closure
+    assert (0, 1) in video and (0, 4) in video
 
 
 # ------------------------------------------------------------------------------------ EXIF

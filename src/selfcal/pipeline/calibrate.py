@@ -84,9 +84,10 @@ class CalibrationOptions:
         Thresholds of each pair's geometry (its ``threshold`` is in px at the resolution of
         the features: it is scaled up with the downscaling).
     all_pairs_up_to : int
-        With more images than this, only pairs at most ``pair_window`` apart are matched
-        (and always so for a video's frames); up to it, every pair is matched, so that unordered
-        photos of a ring or a walk-around find the views that overlap.
+        Up to this many images every pair is matched, so that unordered photos of a ring or
+        a walk-around find the views that overlap. Beyond it (and always for a video's
+        frames) the images are taken as ordered: pairs at most ``pair_window`` apart, the
+        pairs that close the loop, and a few long-range ones (:func:`select_pairs`).
     pair_window : int
     prior_relative_std : float
         Relative std of a focal prior when it enters the fusion.
@@ -169,14 +170,31 @@ class CalibrationOptions:
 
 def select_pairs(num_images: int, *, sequential: bool = False, all_pairs_up_to: int = 20,
                  window: int = 3) -> list[tuple[int, int]]:
-    """Image pairs to match: all of them up to ``all_pairs_up_to`` images, else those at most
-    ``window`` apart in index order (videos and ordered captures)."""
+    """Image pairs to match.
+
+    All of them up to ``all_pairs_up_to`` images (not for a video's frames). Beyond, the view
+    graph of an ordered capture: the pairs at most ``window`` apart in index order, the pairs
+    that close the loop (the last ``window`` views with the first ones: a ring, a turntable,
+    a walk around a building end where they began), and long-range pairs every
+    :data:`LONG_RANGE_PARTNERS`-th of the sequence apart, which tie distant parts together
+    when the path crosses itself; about ``(window + 1 + LONG_RANGE_PARTNERS) n`` pairs.
+    """
     n = num_images
     if n < 2:
         return []
     if n <= all_pairs_up_to and not sequential:
         return [(i, j) for i in range(n) for j in range(i + 1, n)]
-    return [(i, j) for i in range(n) for j in range(i + 1, min(n, i + 1 + window))]
+    pairs = {(i, j) for i in range(n) for j in range(i + 1, min(n, i + 1 + window))}
+    # loop closure: index distance counted around the ring
+    pairs |= {(j, i) if j < i else (i, j) for i in range(n) for d in range(1, window + 1)
+              for j in [(i + d) % n] if i != j}
+    stride = max(window + 1, n // LONG_RANGE_PARTNERS)
+    pairs |= {(i, i + d) for i in range(n) for d in range(stride, n, stride) if i + d < n}
+    return sorted(pairs)
+
+
+#: Each view of a long ordered capture is also matched with about this many distant ones.
+LONG_RANGE_PARTNERS = 6
 
 
 def _principal_point(principal_point: Any, size: tuple[int, int]) -> tuple[tuple[float, float],
