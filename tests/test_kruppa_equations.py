@@ -77,7 +77,9 @@ _vec = arrays(np.float64, (3,), elements=st.floats(-3, 3, allow_nan=False))
 @settings(max_examples=60, deadline=None)
 @given(_mat, _vec)
 def test_lemma1_hat_operator(A, u):
-    if abs(np.linalg.det(A)) < 1e-2:
+    with np.errstate(divide="ignore", invalid="ignore"):  # exactly singular draws
+        singular = not abs(np.linalg.det(A)) >= 1e-2
+    if singular:
         return
     A = normalize_sl3(A)  # det A = 1
     lhs = A.T @ hat(u) @ A
@@ -89,8 +91,9 @@ def test_lemma1_hat_operator(A, u):
 @given(_mat, _vec)
 def test_lemma1_needs_det_one(A, u):
     """Without det A = 1 the identity picks up det A: A^T u^ A = det(A) (A^-1 u)^."""
-    d = np.linalg.det(A)
-    if abs(d) < 1e-2 or np.linalg.norm(u) < 1e-3:
+    with np.errstate(divide="ignore", invalid="ignore"):  # exactly singular draws
+        d = np.linalg.det(A)
+    if not abs(d) >= 1e-2 or np.linalg.norm(u) < 1e-3:
         return
     lhs = A.T @ hat(u) @ A
     assert np.allclose(lhs, d * hat(np.linalg.solve(A, u)),
