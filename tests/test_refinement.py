@@ -18,7 +18,6 @@ from selfcal.geometry import (
 from selfcal.refinement import estimate_focal_lengths, refine_calibration, tracks_from_views
 from selfcal.refinement._bundle import Problem, intrinsics_model
 from selfcal.refinement._init import triangulate_tracks
-from selfcal.refinement._observations import parse_observations
 from selfcal.refinement._two_view import TwoViewProblem
 from selfcal.simulation import (
     Scene,
@@ -31,6 +30,7 @@ from selfcal.simulation import (
     pure_translation,
     verging_stereo_head,
 )
+from selfcal.tracks import as_tracks
 
 # ---- tolerances, in one place ------------------------------------------------------------
 #: Noise-free data: relative error of refined intrinsics.
@@ -245,7 +245,7 @@ def test_two_view_jacobian_matches_finite_differences(rng, model):
 def test_triangulation_of_tracks_is_exact(rng):
     trial = ma_protocol("XX-YY-ZZ", 20.0, noise=0.0, rng=rng)
     sc = trial.scene
-    tracks = parse_observations(list(trial.observations))
+    tracks = as_tracks(list(trial.observations))
     X, ok = triangulate_tracks(tracks, list(sc.Ks), np.stack(sc.rotations),
                                np.stack(sc.translations), np.ones(sc.num_views, bool))
     assert ok.all()

@@ -24,7 +24,7 @@ import numpy as np
 from .errors import InputError
 from .validation import MAX_PIXEL, as_float_array, require_finite
 
-__all__ = ["Tracks", "build_tracks"]
+__all__ = ["Tracks", "as_tracks", "build_tracks"]
 
 
 @dataclass(frozen=True)
@@ -336,3 +336,27 @@ def build_tracks(feature_points: Sequence[np.ndarray],
     order = np.lexsort((view, point))
     return Tracks(view[order], point[order], xy[order], V, len(rank_order), feature[order],
                   np.arange(len(view), dtype=np.int64), None, int(inconsistent.sum()))
+
+
+def as_tracks(observations: Any, visibility: Any = None) -> Tracks:
+    """:class:`Tracks` as given, from an (M, 4) table of ``(view, point, x, y)`` rows
+    (:meth:`Tracks.from_table`), or from a sequence of (N, 2) per-view arrays with an optional
+    (V, N) ``visibility`` (:meth:`Tracks.from_views`).
+
+    Raises
+    ------
+    InputError
+        Anything else, ``visibility`` with Tracks or a table, malformed values.
+    """
+    if isinstance(observations, Tracks):
+        if visibility is not None:
+            raise InputError("visibility: expected None with Tracks (they carry their own)")
+        return observations
+    if isinstance(observations, np.ndarray) and observations.ndim == 2 and (
+            observations.shape[1] == 4) and visibility is None:
+        return Tracks.from_table(observations)
+    if isinstance(observations, (Sequence, np.ndarray)) and not isinstance(
+            observations, (str, bytes)):
+        return Tracks.from_views(list(observations), visibility)
+    raise InputError("observations: expected Tracks, an (M, 4) array of (view, point, x, y) "
+                     f"rows or a sequence of (N, 2) arrays, got {type(observations).__name__}")

@@ -26,7 +26,7 @@ from ..refinement import (
     register_views,
 )
 from ..results import Calibration, Diagnostics, ResultBase, Status
-from ..tracks import Tracks
+from ..tracks import Tracks, as_tracks
 from ..validation import as_count, as_positive, as_rng, as_vector
 from .motion import SequenceMotion, describe_motion
 
@@ -177,8 +177,8 @@ class _Reconstruction:
                 "note": self.note}
 
 
-def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, views: np.ndarray,
-                 cal: Calibration | None, tau: float) -> float:
+def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, cal: Calibration | None,
+                 tau: float) -> float:
     """Truncated squared reprojection error over every observation (px^2): each
     observation of an unregistered view or an unestimated point costs ``tau^2``."""
     M = len(tracks.view)
@@ -240,7 +240,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
         kept = np.nonzero(reg.registered)[0]
         if n < max(opts.min_registered_views, 2):
             failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, kept, None, tau),
+                                      _robust_cost(tracks, None, None, tau),
                                       f"only {n} views could be registered at f = {f:.0f} px")
             break
         # most views registered already: no round will add many, so adjust in full at once
@@ -250,24 +250,24 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
             if not final:
                 _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t, quick,
                                     max(opts.bundle_max_iterations // 2, 10))
-            if cal is None or not cal:  # the quick adjustment is not the judge
+            if not cal:  # the quick adjustment is not the judge
                 sub, kept_full, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t,
                                               opts.max_tracks, opts.bundle_max_iterations)
                 if final and cal:
                     return _Reconstruction(f0, source, cal, sub, kept_full, reg.unregistered,
-                                           _robust_cost(tracks, sub, kept_full, cal, tau),
+                                           _robust_cost(tracks, sub, cal, tau),
                                            status=Status.OK,
                                            R=np.stack([r for r, _ in cal.poses]))
         except InputError as exc:
             failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, kept, None, tau),
+                                      _robust_cost(tracks, None, None, tau),
                                       f"the bundle adjustment could not start: {exc}")
             break
         if not cal:
             # the data do not pin f at this start (or the solve failed): no reconstruction,
             # but its status and motion say why
             failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, kept, None, tau),
+                                      _robust_cost(tracks, None, None, tau),
                                       cal.diagnostics.message, cal.status, reg.R[kept])
             break
         best = (reg.registered.copy(), cal, reg.unregistered)
@@ -282,11 +282,11 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
                               opts.max_tracks, opts.bundle_max_iterations)
     if not full:
         return _Reconstruction(f0, source, None, None, kept, unregistered,
-                               _robust_cost(tracks, None, kept, None, tau),
+                               _robust_cost(tracks, None, None, tau),
                                full.diagnostics.message, full.status,
                                np.stack([r for r, _ in cal.poses]))
     return _Reconstruction(f0, source, full, sub, kept, unregistered,
-                           _robust_cost(tracks, sub, kept, full, tau), status=Status.OK,
+                           _robust_cost(tracks, sub, full, tau), status=Status.OK,
                            R=np.stack([r for r, _ in full.poses]))
 
 
@@ -342,7 +342,7 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         raise InputError(f"image_size: expected a positive (width, height), got {image_size!r}")
     pp = image_center(size) if principal_point is None else tuple(
         float(v) for v in as_vector(principal_point, "principal_point", 2))
-    tracks = _as_tracks(observations)
+    tracks = as_tracks(observations)
     gen = as_rng(rng)
     hyps: list[tuple[float, str]] = []
     for f in focal_hypotheses:
@@ -384,20 +384,6 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                                 diagnostics=Diagnostics(message=reason, scores=notes))
     best = min(good, key=lambda r: r.cost)
     return _decide(best, tracks, pp, opts, summaries, notes)
-
-
-def _as_tracks(observations: Any) -> Tracks:
-    """Tracks as given, from an (M, 4) table, or from per-view arrays (InputError)."""
-    if isinstance(observations, Tracks):
-        return observations
-    if isinstance(observations, np.ndarray) and observations.ndim == 2:
-        return Tracks.from_table(observations)
-    try:
-        views = list(observations)
-    except TypeError:
-        raise InputError(f"observations: expected Tracks, an (M, 4) table or per-view "
-                         f"arrays, got {type(observations).__name__}") from None
-    return Tracks.from_views(views)
 
 
 def _settled(recs: list[_Reconstruction], num_views: int) -> bool:

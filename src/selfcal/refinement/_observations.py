@@ -13,7 +13,7 @@ NaN:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,25 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Calibration
-from ..tracks import Tracks
 from ..validation import MAX_PIXEL, as_float_array, as_matrix, require_finite
-
-
-def parse_observations(observations: Any, visibility: Any = None) -> Tracks:
-    """Validate either format (module docstring), or take a :class:`~selfcal.tracks.Tracks`
-    as it is, and return :class:`~selfcal.tracks.Tracks`."""
-    if isinstance(observations, Tracks):
-        if visibility is not None:
-            raise InputError("visibility: expected None with Tracks (they carry their own)")
-        return observations
-    if isinstance(observations, np.ndarray) and observations.ndim == 2 and (
-            observations.shape[1] == 4) and visibility is None:
-        return Tracks.from_table(observations)
-    if isinstance(observations, (Sequence, np.ndarray)) and not isinstance(
-            observations, (str, bytes)):
-        return Tracks.from_views(list(observations), visibility)
-    raise InputError("observations: expected Tracks, an (M, 4) array of (view, point, x, y) "
-                     f"rows or a sequence of (N, 2) arrays, got {type(observations).__name__}")
 
 
 @dataclass(frozen=True)

@@ -9,12 +9,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Calibration, Diagnostics, Status
-from ..tracks import Tracks
+from ..tracks import Tracks, as_tracks
 from ..validation import as_count, as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import PairPoses, initialize
-from ._observations import parse_initial, parse_observations
+from ._observations import parse_initial
 
 __all__ = ["LOSSES", "MODELS", "refine_calibration", "tracks_from_views"]
 
@@ -322,7 +322,7 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                                           max_relative_std, max_iterations)
     choice(motion, "motion", _MOTIONS)
     choice(solver, "solver", _SOLVERS)
-    tracks = parse_observations(observations, visibility)
+    tracks = as_tracks(observations, visibility)
     init = parse_initial(initial, tracks.num_views, tracks.num_points)
     if model == "f1f2" and tracks.num_views < 2:
         raise InputError("model 'f1f2': expected at least two views")
