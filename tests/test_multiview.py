@@ -15,6 +15,7 @@ from selfcal.multiview import (
     describe_motion,
     sweep_focal_lengths,
 )
+from selfcal.refinement import focal_profile, refine_calibration, register_views
 from selfcal.simulation import orbital_motion
 from selfcal.simulation.scene import Scene
 from selfcal.tracks import Tracks
@@ -159,3 +160,35 @@ def test_the_reported_std_covers_the_error_over_200_seeded_orbits():
         zs.append((res.f - f) / res.f_std)
     assert 0.8 <= float(np.std(zs)) <= 1.25
     assert abs(float(np.mean(zs))) < 0.25
+
+
+def test_register_views_recovers_every_pose_of_an_exact_orbit():
+    scene = orbital_motion(8, 30.0, rng=7, num_points=120, focal=700.0, elevation_deg=30.0)
+    K = scene.Ks[0]
+    reg = register_views(_tracks(scene, 0.0, 7), K)
+    assert reg.registered.all() and not reg.unregistered
+    a = reg.order[0]
+    for v in range(scene.num_views):
+        # rotations relative to the seed view are gauge-free
+        R_true = scene.rotations[v] @ scene.rotations[a].T
+        R_est = reg.R[v] @ reg.R[a].T
+        assert np.abs(R_est - R_true).max() < 1e-6
+
+
+def test_focal_profile_has_one_valley_at_the_optimum_of_an_orbit():
+    scene = orbital_motion(10, 30.0, rng=8, num_points=150, focal=800.0, elevation_deg=25.0)
+    tracks = _tracks(scene, 1.0, 8)
+    cal = refine_calibration(tracks, {"K": scene.Ks[0] * [[1.05], [1.05], [1]],
+                                      "poses": list(zip(scene.rotations, scene.translations))},
+                             model="f")
+    assert cal, cal.diagnostics.message
+    prof = focal_profile(tracks, cal)
+    assert prof.determined and not prof.flat and not prof.second_minimum
+    assert abs(prof.f_best - cal.K[0, 0]) < 0.5 * prof.f_std
+    # the profile's curvature and the covariance agree to first order
+    assert 0.67 < prof.f_std / cal.std["f"] < 1.5
+    assert prof.interval[0] < cal.K[0, 0] < prof.interval[1]
+    with pytest.raises(InputError, match="calibration"):
+        focal_profile(tracks, refine_calibration(tracks, scene.Ks[0], model="f+pp"))
+    with pytest.raises(InputError, match="observations"):
+        focal_profile(tracks.select_observations(np.arange(len(tracks.view)) > 0), cal)

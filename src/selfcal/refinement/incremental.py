@@ -68,10 +68,6 @@ class Registration:
     order: tuple[int, ...]
     unregistered: dict[int, str]
 
-    def poses(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(R, t) per view (the unregistered ones are identity placeholders)."""
-        return [(self.R[v], self.t[v]) for v in range(len(self.R))]
-
 
 def _reprojection(K: np.ndarray, R: np.ndarray, t: np.ndarray, X: np.ndarray,
                   xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..results import Calibration
 from ..tracks import Tracks
 from .incremental import adjust_poses_and_points
@@ -89,10 +90,18 @@ class FocalProfile:
 
 def _start(cal: Calibration, tracks: Tracks) -> tuple[Tracks, np.ndarray, np.ndarray,
                                                       np.ndarray, np.ndarray]:
-    """The inlier observations of points with two of them, and the optimum's poses and
-    homogeneous points."""
+    """The inlier observations of points with two of them, and the optimum's poses,
+    homogeneous points and per-view K (InputError for a result this does not apply to)."""
     sc = cal.diagnostics.scores
+    if not cal or sc.get("model") != "f" or sc.get("points_are_directions"):
+        raise InputError("calibration: expected the truthy result of refine_calibration for "
+                         "model 'f' in general motion (poses and 3-D points), got "
+                         f"status {cal.status}, model {sc.get('model')!r}, motion "
+                         f"{sc.get('motion')!r}")
     inl = np.asarray(sc["inliers"], dtype=bool)
+    if len(inl) != len(tracks.view):
+        raise InputError(f"tracks: expected the {len(inl)} observations the calibration was "
+                         f"fitted to, got {len(tracks.view)}")
     assert cal.points is not None and cal.poses is not None and cal.K is not None
     P = np.asarray(cal.points, dtype=np.float64)
     finite = np.all(np.isfinite(P), axis=1)
@@ -104,7 +113,8 @@ def _start(cal: Calibration, tracks: Tracks) -> tuple[Tracks, np.ndarray, np.nda
     X = np.column_stack([P[ok], np.ones(int(ok.sum()))])
     R = np.stack([r for r, _ in cal.poses])
     t = np.stack([v for _, v in cal.poses])
-    return sub, R, t, X, np.asarray(cal.K, dtype=np.float64)
+    Ks = np.array(cal.Ks if cal.Ks is not None else [cal.K] * len(R), dtype=np.float64)
+    return sub, R, t, X, Ks
 
 
 def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PROFILE_SPAN,
@@ -130,6 +140,12 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     -------
     FocalProfile
 
+    Raises
+    ------
+    InputError
+        A falsy calibration, one of another model or of a pure rotation, or tracks that are
+        not the ones it was fitted to.
+
     Notes
     -----
     Every adjustment uses the inlier observations of the optimum with a least-squares loss,
@@ -137,9 +153,9 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     its way out from the optimum. ``Delta chi^2 = (C(f) - C_min) / sigma^2`` is then the
     profile log-likelihood ratio (times two) of Gaussian noise.
     """
-    sub, R, t, X, K = _start(calibration, tracks)
+    sub, R, t, X, Ks = _start(calibration, tracks)
     V = sub.num_views
-    f0 = float(K[0, 0])
+    f0 = float(Ks[0, 0, 0])
     sd = float((calibration.std or {}).get("f", np.nan))
     rel = sd / f0 if np.isfinite(sd) and sd > 0 else 0.01
     logs = np.linspace(-span, span, num_points)
@@ -150,18 +166,23 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     dof = max(2 * m - (6 * (V - 1) - 1) - 3 * sub.num_points, 1)
     scale_view = int(np.argmax(np.linalg.norm(t[1:], axis=1)) + 1) if V > 1 else 1
     centre = int(np.argmin(np.abs(grid)))
-    for direction in (1, -1):
-        Rw, tw, Xw = R.copy(), t.copy(), X.copy()
-        k = centre
-        while 0 <= k < len(grid):
-            Kf = K.copy()
-            Kf[0, 0] = Kf[1, 1] = f0 * np.exp(grid[k])
-            Rw, tw, Xw, res = adjust_poses_and_points(sub, [Kf] * V, Rw, tw, Xw,
-                                                      scale_view=scale_view, loss="linear",
-                                                      max_nfev=max_iterations)
-            c = float(np.sum(res * res))
-            costs[k] = c if np.isnan(costs[k]) else min(costs[k], c)
-            k += direction
+
+    def solve(k: int, start: tuple[np.ndarray, np.ndarray, np.ndarray]
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        scaled = Ks.copy()
+        scaled[:, 0, 0] *= np.exp(grid[k])
+        scaled[:, 1, 1] *= np.exp(grid[k])
+        Rk, tk, Xk, res = adjust_poses_and_points(sub, list(scaled), *start,
+                                                  scale_view=scale_view, loss="linear",
+                                                  max_nfev=max_iterations)
+        costs[k] = float(np.sum(res * res))
+        return Rk, tk, Xk
+
+    at_optimum = solve(centre, (R, t, X))
+    for direction in (1, -1):  # outwards, each from its neighbour's solution
+        state = at_optimum
+        for k in range(centre + direction, len(grid) if direction > 0 else -1, direction):
+            state = solve(k, state)
     f = f0 * np.exp(grid)
     return _summarize(f, costs, dof)
 
