@@ -492,6 +492,22 @@ def covariance(problem: Problem, x: np.ndarray, residuals: np.ndarray | None = N
     return Covariance(cov, sigma, dof, cond, singular)
 
 
+def rho(z: np.ndarray, loss: str) -> np.ndarray:
+    """least_squares' loss ``rho(z)`` of squared scaled residuals ``z`` (its derivative is
+    :func:`loss_weights`)."""
+    if loss == "linear":
+        return z
+    if loss == "huber":
+        return np.where(z <= 1.0, z, 2.0 * np.sqrt(np.maximum(z, 1.0)) - 1.0)
+    if loss == "soft_l1":
+        return 2.0 * (np.sqrt(1.0 + z) - 1.0)
+    if loss == "cauchy":
+        return np.log1p(z)
+    if loss == "arctan":
+        return np.arctan(z)
+    raise ValueError(loss)  # validated by the caller
+
+
 def loss_weights(r: np.ndarray, loss: str, f_scale: float) -> np.ndarray:
     """IRLS weights ``rho'(z)``, ``z = (r / f_scale)^2``, of the least_squares losses."""
     if loss == "linear":

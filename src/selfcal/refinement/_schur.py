@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._bundle import Problem, Solution, loss_weights
+from ._bundle import Problem, Solution, loss_weights, rho
 
 #: Initial damping, relative to the diagonal of the normal matrix (Marquardt scaling).
 INITIAL_DAMPING = 1e-4
@@ -27,21 +27,6 @@ MIN_DAMPING = 1e-12
 MAX_DAMPING = 1e12
 #: Gauss-Newton iterations on the points alone after every accepted camera step.
 POINT_ITERATIONS = 1
-
-
-def rho(z: np.ndarray, loss: str) -> np.ndarray:
-    """least_squares' loss ``rho(z)`` of squared scaled residuals ``z``."""
-    if loss == "linear":
-        return z
-    if loss == "huber":
-        return np.where(z <= 1.0, z, 2.0 * np.sqrt(np.maximum(z, 1.0)) - 1.0)
-    if loss == "soft_l1":
-        return 2.0 * (np.sqrt(1.0 + z) - 1.0)
-    if loss == "cauchy":
-        return np.log1p(z)
-    if loss == "arctan":
-        return np.arctan(z)
-    raise ValueError(loss)  # validated by the caller
 
 
 def robust_cost(r: np.ndarray, loss: str, f_scale: float) -> float:
