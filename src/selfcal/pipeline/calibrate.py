@@ -264,12 +264,14 @@ def _pp_sensitivity(pairs: list[ImagePair], pp: tuple[float, float], delta: floa
     return float(np.median(out)) if out else 0.0
 
 
-def _tracks(features: list[Features], pairs: list[ImagePair]) -> Tracks:
-    """Tracks of the used pairs' model inliers (F-inliers; H-inliers of a pure rotation)."""
+def _tracks(features: list[Features], pairs: list[ImagePair], *, used_only: bool = True
+            ) -> Tracks:
+    """Tracks of the pairs' model inliers (F-inliers; H-inliers of a pure rotation), of the
+    used pairs only unless ``used_only`` is false."""
     pm = []
     for p in pairs:
         mask = p.geometry.model_inliers()
-        if not p.used or p.index1 is None or p.index2 is None or mask is None:
+        if (used_only and not p.used) or p.index1 is None or p.index2 is None or mask is None:
             continue
         pm.append((p.i, p.j, p.index1[mask], p.index2[mask]))
     return build_tracks([f.points for f in features], pm)
@@ -493,10 +495,11 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
     with_parallax = [p for p in pairs if p.geometry.has_parallax]
     common["scores"]["informative_fraction"] = (len(general) / len(with_parallax)
                                                 if with_parallax else 0.0)
-    rotation_only = not general and any(
-        p.used and p.geometry.configuration == Configuration.PURE_ROTATION for p in pairs)
-    if shared and len(views) >= 3 and not rotation_only and (not general or not _enough_evidence(
-            len(general), len(with_parallax), opts)):
+    rotation = [p for p in pairs
+                if p.used and p.geometry.configuration == Configuration.PURE_ROTATION]
+    rotating_camera = not general and bool(rotation)
+    if shared and len(views) >= 3 and not rotating_camera and (
+            not general or not _enough_evidence(len(general), len(with_parallax), opts)):
         # no pair can tell (a ring, a turntable, forward motion), or too few to trust: the
         # views together may
         multi = _calibrate_multiview(pairs, features, pp, prior, opts, common, t_start)
@@ -509,9 +512,7 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
                   "that few pairs pass the per-pair gates by chance near a critical motion "
                   "(an orbit, a turntable), so no K is reported")
         return _fail(Status.DEGENERATE, reason, common)
-    rotation = [p for p in pairs
-                if p.used and p.geometry.configuration == Configuration.PURE_ROTATION]
-    if not general and rotation:
+    if rotating_camera:
         return _calibrate_rotation(rotation, pairs, features, pp, estimate_pp, opts, common,
                                    t_start)
     if not general:
@@ -528,8 +529,7 @@ def _general_pairs(pairs: list[ImagePair]) -> list[ImagePair]:
     """The matched pairs whose geometry is a general F (parallax, no plane): what a
     multi-view reconstruction is built from, whether or not the pair informs K alone."""
     return [p for p in pairs if p.geometry.configuration == Configuration.GENERAL
-            and p.geometry.F is not None and p.index1 is not None and p.index2 is not None
-            and p.geometry.model_inliers() is not None]
+            and p.geometry.F is not None]
 
 
 def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
@@ -545,11 +545,7 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
     usable = _general_pairs(pairs)
     if len(usable) < 2:
         return None
-    pm = []
-    for p in usable:
-        mask = p.geometry.model_inliers()
-        pm.append((p.i, p.j, p.index1[mask], p.index2[mask]))
-    tracks = build_tracks([f.points for f in features], pm)
+    tracks = _tracks(features, usable, used_only=False)
     if tracks.num_points < 20:
         return None
     sweep = sweep_focal_lengths(size)
@@ -596,7 +592,10 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
     std = float(np.hypot(res.f_std, sens))
     scores["principal_point_sensitivity"] = sens
     method = "multi-view bundle adjustment (focal hypotheses, profile likelihood)"
-    reason = res.reason.replace(f"+- {res.f_std:.1f} px", f"+- {std:.1f} px")
+    reason = res.reason
+    if sens > 0:
+        reason += (f"; +- {std:.1f} px with the sensitivity to the principal point assumed at "
+                   "the image centre")
     if res.unregistered:
         reason += f"; {len(res.unregistered)} view(s) not registered"
     sc = common.pop("scores")
@@ -765,8 +764,6 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                             else sv
                 scores["refined_focals"] = f_views.tolist()
             method_all += " + bundle adjustment"
-            if camera_model != "SIMPLE_PINHOLE":
-                method_all += f" ({camera_model} camera)"
             if estimate_pp and shared:
                 Fs = [p.geometry.F for p in general if p.geometry.F is not None]
                 pp_res = _estimate_principal_point(tracks, float(f_views[0]), pp, size, Fs,
@@ -775,11 +772,15 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                 scores["principal_point_estimation"] = pp_res["note"]
                 if pp_res["ok"]:
                     pp, pp_std, pp_estimated = pp_res["pp"], pp_res["std"], True
+                    # that f comes from a pinhole fit with the principal point free
+                    camera_model, distortion, distortion_std = "SIMPLE_PINHOLE", (), ()
                     f_views[:] = pp_res["f"]
                     f_std = pp_res["f_std"]
                     std_views[:] = max(f_std, fused_std[0]) if np.isfinite(f_std) else \
                         fused_std[0]
                     method_all += " (principal point estimated)"
+            if camera_model != "SIMPLE_PINHOLE":
+                method_all += f" ({camera_model} camera)"
     timings["refinement"] = time.perf_counter() - t
     if not pp_estimated:
         std_views = np.sqrt(std_views**2 + sens**2)
