@@ -83,5 +83,7 @@ def test_bad_cameras_are_input_errors():
         Camera("RADIAL", 600.0, 0.0, 0.0, (0.1,))
     with pytest.raises(InputError, match="f > 0"):
         Camera("SIMPLE_PINHOLE", -1.0, 0.0, 0.0)
+    with pytest.raises(InputError, match="beyond"):  # k1 = -0.5 peaks at |u| = 0.54
+        Camera("SIMPLE_RADIAL", 600.0, 0.0, 0.0, (-0.5,)).undistort(np.array([[0.6, 0.0]]))
     with pytest.raises(InputError, match="Z > 0"):
         Camera("SIMPLE_PINHOLE", 600.0, 0.0, 0.0).project(np.array([[0.0, 0.0, -1.0]]))

@@ -28,10 +28,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 import scipy.optimize
-import scipy.spatial.transform
 
+from ..errors import InputError
+from ..geometry import rotation_from_axis_angle
 from ..results import Diagnostics, ResultBase, Status
-from ..validation import as_point_pair, as_rng, as_vector
+from ..validation import as_count, as_point_pair, as_positive, as_probability, as_rng, as_vector
 from ._ransac import run_ransac
 from .errors import sampson_distances
 from .linear import enforce_rank2, solve_8pt
@@ -158,8 +159,8 @@ def _polish(q1: np.ndarray, q2: np.ndarray, F: np.ndarray, lam: float
     s0 = sv[1] / sv[0] if sv[0] > 0 else 0.0
 
     def unpack(p: np.ndarray) -> tuple[np.ndarray, float]:
-        Ru, _ = _rot(p[0:3])
-        Rv, _ = _rot(p[3:6])
+        Ru = rotation_from_axis_angle(p[0:3])
+        Rv = rotation_from_axis_angle(p[3:6])
         Fp = (Ru @ U) @ np.diag([1.0, p[6], 0.0]) @ (Vt @ Rv.T)
         return Fp, float(p[7])
 
@@ -175,11 +176,6 @@ def _polish(q1: np.ndarray, q2: np.ndarray, F: np.ndarray, lam: float
     if not np.all(np.isfinite(Fp)) or np.sum(res(sol.x) ** 2) > np.sum(res(p0) ** 2):
         return F, lam
     return Fp / np.linalg.norm(Fp), lp
-
-
-def _rot(w: np.ndarray) -> tuple[np.ndarray, float]:
-    """Rotation ``exp(hat(w))`` (scipy) and its angle."""
-    return scipy.spatial.transform.Rotation.from_rotvec(w).as_matrix(), float(np.linalg.norm(w))
 
 
 def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
@@ -213,10 +209,15 @@ def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
     Raises
     ------
     InputError
-        Fewer than 9 matches, NaN, mismatched shapes, a bad image size.
+        Fewer than 9 matches, NaN, mismatched shapes, a bad image size or option.
     """
     x1, x2 = as_point_pair(x1, x2, 9)
     w, h = (float(v) for v in as_vector(image_size, "image_size", 2))
+    if not (np.isfinite(w) and np.isfinite(h) and w > 0 and h > 0):
+        raise InputError(f"image_size: expected a positive (width, height), got {image_size!r}")
+    threshold = as_positive(threshold, "threshold")
+    confidence = as_probability(confidence, "confidence")
+    max_iterations = as_count(max_iterations, "max_iterations")
     c = ((w - 1) / 2.0, (h - 1) / 2.0) if centre is None else tuple(
         float(v) for v in as_vector(centre, "centre", 2))
     s = max(w, h) / 2.0

@@ -99,6 +99,11 @@ class Camera:
             rho = rho - step
             if np.all(np.abs(step) <= 1e-15 * np.maximum(ru, 1e-300)):
                 break
+        g = rho * (1 + k1 * rho**2 + k2 * rho**4) - ru
+        if not np.all(np.isfinite(rho)) or np.any(np.abs(g) > 1e-9 * np.maximum(ru, 1.0)):
+            # beyond the radius where the polynomial stops growing there is no undistorted
+            # point: a strong barrel k1 < 0 reaches its maximum at rho^2 = -1 / (3 k1)
+            raise InputError("undistort: points beyond the radius this distortion reaches")
         scale = np.divide(rho, ru, out=np.ones_like(ru), where=ru > 0)
         return u * scale[:, None]
 
