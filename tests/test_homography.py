@@ -307,3 +307,18 @@ WITH_NAN[2, 0] = np.inf
 def test_input_errors(call, match):
     with pytest.raises(InputError, match=match):
         call()
+
+
+@pytest.mark.parametrize("method", ["dlt", "lo-ransac", "magsac"])
+def test_a_tiny_cluster_far_from_the_origin_never_gives_a_singular_ok(method):
+    # a cluster of 28 points 500 px wide at 1e9 px: the fit in pixels is singular to double
+    # precision; the result must say so rather than return a rank-deficient H
+    g = np.random.default_rng(4)
+    x1 = 1e9 + g.uniform(0, 500, size=(28, 2))
+    x2 = 1e9 + g.uniform(0, 600, size=(28, 2))
+    r = estimate_homography(x1, x2, method, max_iterations=100, rng=0)
+    if r:
+        assert np.all(np.isfinite(r.H)) and np.linalg.cond(r.H / np.abs(r.H).max()) < 1e14
+        assert np.isfinite(r.diagnostics.scores["rms_transfer_error"])
+    else:
+        assert r.diagnostics.message

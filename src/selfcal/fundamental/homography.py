@@ -52,6 +52,9 @@ MIN_INLIERS = SAMPLE_SIZE + 1
 H33_TOL = 1e-10
 #: Minimal samples with three (normalized) points this close to collinear are skipped.
 COLLINEAR_TOL = 1e-8
+#: A homography (scaled to a unit largest entry) with a larger condition number is singular
+#: to double precision: no transfer error through its inverse is meaningful.
+MAX_CONDITION = 1e14
 _TRIPLES = ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
 
 
@@ -191,8 +194,8 @@ def homography_transfer_error(H: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> 
     array([4.24264069])
     """
     H = unit_max(as_matrix(H, "H"))  # the transfer error is scale-free in H
-    cond = np.linalg.cond(H)
-    if not np.isfinite(cond) or cond > 1e14:
+    cond = _condition(H)
+    if cond > MAX_CONDITION:
         raise InputError(
             f"H: expected an invertible homography, got a singular matrix "
             f"(condition number {cond:.3g})")
@@ -237,6 +240,12 @@ def ransac_homography(x1: np.ndarray, x2: np.ndarray, *, threshold: float, confi
         residuals=lambda H: transfer_errors(H, x1, x2), refit=refit, min_refit=SAMPLE_SIZE,
         threshold=threshold, confidence=confidence, max_iterations=max_iterations, rng=rng,
         local_optimization=local_optimization)
+
+
+def _condition(H: np.ndarray) -> float:
+    """Condition number of ``H`` scaled to a unit largest entry (inf when singular)."""
+    cond = float(np.linalg.cond(unit_max(H)))
+    return cond if np.isfinite(cond) else float("inf")
 
 
 def _random_inlier_probability(x2: np.ndarray, threshold: float) -> float:
@@ -378,12 +387,23 @@ def estimate_homography(x1: np.ndarray, x2: np.ndarray, method: str = "auto",
     k = final.num_inliers
     scores["log10_false_alarms"] = final.log10_nfa
     common: dict[str, Any] = {}
+    rms = float("inf")
     if final.residuals is not None:
         rms = float(np.sqrt(np.mean(final.residuals**2)))
         scores.update(num_inliers=k, inlier_ratio=k / n, rms_transfer_error=rms,
                       median_transfer_error=float(np.median(final.residuals)))
         common = {"singular_values": final.singular_values,
                   "condition_number": final.condition_number, "residual": rms}
+    if final.status == Status.OK and (_condition(final.model) > MAX_CONDITION
+                                      or not np.isfinite(rms)):
+        # e.g. a tiny cluster of points far from the origin: the fit is singular in pixels
+        reason = (f"the fitted homography is numerically singular (condition number "
+                  f"{_condition(final.model):.3g}, RMS transfer error {rms:.3g} px)")
+        return HomographyResult(
+            H=None, status=Status.DEGENERATE, inliers=final.inliers,
+            num_iterations=fit.num_iterations,
+            diagnostics=Diagnostics(message=reason, configuration="singular homography",
+                                    scores=scores, **common))
     if final.status != Status.OK:
         configuration = ("collinear points" if final.status == Status.DEGENERATE
                          and final.residuals is not None else final.configuration)
