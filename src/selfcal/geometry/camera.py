@@ -79,15 +79,26 @@ class Camera:
             return n * scale[:, None]
         return n * self._radial_factor(r2)[:, None]
 
-    def undistort(self, u: np.ndarray) -> np.ndarray:
-        """Undistorted normalized points ``n`` (N, 2) of distorted ``u`` (N, 2)."""
+    def undistort(self, u: np.ndarray, *, beyond: str = "raise") -> np.ndarray:
+        """Undistorted normalized points ``n`` (N, 2) of distorted ``u`` (N, 2).
+
+        A point beyond the radius the distortion reaches (a strong barrel polynomial, or a
+        division model's ``1 + lambda |u|^2 <= 0``) has no undistorted point: ``beyond``
+        ``"raise"`` raises InputError, ``"nan"`` returns NaN for it.
+        """
+        if beyond not in ("raise", "nan"):
+            raise InputError(f"beyond: expected 'raise' or 'nan', got {beyond!r}")
         u = np.asarray(u, dtype=np.float64)
         if self.model == "SIMPLE_PINHOLE":
             return u.copy()
         ru2 = np.sum(u * u, axis=1)
         if self.model == "DIVISION":
             (lam,) = self.params
-            return u / (1.0 + lam * ru2)[:, None]
+            den = 1.0 + lam * ru2
+            if np.any(den <= 0) and beyond == "raise":
+                raise InputError("undistort: points beyond the division model's image circle")
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.where((den > 0)[:, None], u / den[:, None], np.nan)
         # Newton on the radius: rho (1 + k1 rho^2 + k2 rho^4) = |u|
         ru = np.sqrt(ru2)
         rho = ru.copy()
@@ -100,12 +111,15 @@ class Camera:
             if np.all(np.abs(step) <= 1e-15 * np.maximum(ru, 1e-300)):
                 break
         g = rho * (1 + k1 * rho**2 + k2 * rho**4) - ru
-        if not np.all(np.isfinite(rho)) or np.any(np.abs(g) > 1e-9 * np.maximum(ru, 1.0)):
-            # beyond the radius where the polynomial stops growing there is no undistorted
-            # point: a strong barrel k1 < 0 reaches its maximum at rho^2 = -1 / (3 k1)
+        # beyond the radius where the polynomial stops growing there is no undistorted
+        # point: a strong barrel k1 < 0 reaches its maximum at rho^2 = -1 / (3 k1); the
+        # root must also be on the rising branch that starts at 0
+        dg = 1 + 3 * k1 * rho**2 + 5 * k2 * rho**4
+        bad = ~np.isfinite(rho) | (np.abs(g) > 1e-9 * np.maximum(ru, 1.0)) | (dg <= 0)
+        if np.any(bad) and beyond == "raise":
             raise InputError("undistort: points beyond the radius this distortion reaches")
         scale = np.divide(rho, ru, out=np.ones_like(ru), where=ru > 0)
-        return u * scale[:, None]
+        return np.where(bad[:, None], np.nan, u * scale[:, None])
 
     def _radial_factor(self, r2: np.ndarray) -> np.ndarray:
         k1, k2 = (*self.params, 0.0)[:2]
@@ -145,10 +159,11 @@ class Camera:
         u = self.distort(X[:, :2] / X[:, 2:])
         return u * self.f + [self.cx, self.cy]
 
-    def undistort_pixels(self, xy: np.ndarray) -> np.ndarray:
-        """The pixels (N, 2) a pinhole with the same f and principal point would see."""
+    def undistort_pixels(self, xy: np.ndarray, *, beyond: str = "raise") -> np.ndarray:
+        """The pixels (N, 2) a pinhole with the same f and principal point would see
+        (``beyond`` as in :meth:`undistort`)."""
         xy = np.asarray(xy, dtype=np.float64)
-        n = self.undistort((xy - [self.cx, self.cy]) / self.f)
+        n = self.undistort((xy - [self.cx, self.cy]) / self.f, beyond=beyond)
         return n * self.f + [self.cx, self.cy]
 
     # ------------------------------------------------------------------- conversions

@@ -89,7 +89,8 @@ class IntrinsicsModel:
         return [i for i, n in enumerate(self.names) if n.startswith("f")]
 
 
-def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
+def intrinsics_model(model: str, Ks: list[np.ndarray],
+                     distortion: tuple[float, float] = (0.0, 0.0)) -> IntrinsicsModel:
     """The affine map ``theta -> (fx, fy, cx, cy)`` per view for ``model``, started at ``Ks``.
 
     ``"f"``: one focal length ``fx = fy = f`` shared by all views, principal points fixed at
@@ -97,7 +98,7 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
     ...), principal points fixed; ``"f+pp"``: shared ``f`` and principal point ``(cx, cy)``;
     ``"full"``: shared ``fx``, ``fy``, ``cx``, ``cy`` (zero skew); ``"f+k1"``, ``"f+k1k2"``:
     shared ``f`` and radial distortion ``k1`` (``k2``) on the normalized radius, principal
-    points fixed (COLMAP's SIMPLE_RADIAL and RADIAL).
+    points fixed (COLMAP's SIMPLE_RADIAL and RADIAL), started at ``distortion`` ``(k1, k2)``.
     """
     V = len(Ks)
     fx0 = np.array([K[0, 0] for K in Ks])
@@ -128,7 +129,8 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
         A[:, 0, 0] = A[:, 1, 0] = 1.0
         b = np.stack([np.zeros(V), np.zeros(V), cx0, cy0], axis=1)
         names = ("f", "k1", "k2")[:1 + nk]
-        return IntrinsicsModel(model, names, A, b, np.concatenate([[f0.mean()], np.zeros(nk)]),
+        return IntrinsicsModel(model, names, A, b,
+                               np.concatenate([[f0.mean()], distortion[:nk]]),
                                radial=tuple(range(1, 1 + nk)))
     if model == "full":
         A = np.tile(np.eye(4), (V, 1, 1))
@@ -137,11 +139,15 @@ def intrinsics_model(model: str, Ks: list[np.ndarray]) -> IntrinsicsModel:
     raise ValueError(model)  # validated by the caller
 
 
-def fixed_intrinsics(Ks: list[np.ndarray]) -> IntrinsicsModel:
-    """The model with no free intrinsic: every view's ``(fx, fy, cx, cy)`` held at ``Ks``
-    (poses and points alone are adjusted: resection, profiles at a fixed focal length)."""
+def fixed_intrinsics(Ks: list[np.ndarray], radial: tuple[float, ...] = ()) -> IntrinsicsModel:
+    """Every view's ``(fx, fy, cx, cy)`` held at ``Ks``: with no ``radial`` start the model
+    has no free intrinsic (poses and points alone are adjusted: resection, profiles of a
+    pinhole's focal length); with ``(k1,)`` or ``(k1, k2)`` those radial terms stay free
+    (profiles of f in a radial model)."""
     b = np.array([[K[0, 0], K[1, 1], K[0, 2], K[1, 2]] for K in Ks], dtype=np.float64)
-    return IntrinsicsModel("fixed", (), np.zeros((len(Ks), 4, 0)), b, np.zeros(0))
+    nk = len(radial)
+    return IntrinsicsModel("fixed", ("k1", "k2")[:nk], np.zeros((len(Ks), 4, nk)), b,
+                           np.asarray(radial, dtype=np.float64), radial=tuple(range(nk)))
 
 
 def safe_depth(z: np.ndarray) -> np.ndarray:

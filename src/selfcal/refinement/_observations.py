@@ -14,23 +14,31 @@ NaN:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.camera import Camera
 from ..results import Calibration
+from ..tracks import Tracks
 from ..validation import MAX_PIXEL, as_float_array, as_matrix, require_finite
+
+#: Largest radial coefficient accepted as a start (on the normalized radius; real lenses,
+#: fisheyes aside, stay well below 1).
+MAX_RADIAL = 10.0
 
 
 @dataclass(frozen=True)
 class Initial:
-    """Initial values: per-view K (list of V), optional poses (V (R, t)) and points (N, 3)."""
+    """Initial values: per-view K (list of V), optional poses (V (R, t)), points (N, 3) and
+    radial distortion ``(k1, k2)`` on the normalized radius (zeros: none)."""
 
     Ks: list[np.ndarray]
     poses: list[tuple[np.ndarray, np.ndarray]] | None
     points: np.ndarray | None
+    distortion: tuple[float, float] = (0.0, 0.0)
 
 
 def _check_K(K: Any, name: str) -> np.ndarray:
@@ -49,8 +57,9 @@ def _check_K(K: Any, name: str) -> np.ndarray:
 
 def parse_initial(initial: Any, num_views: int, num_points: int) -> Initial:
     """``initial`` = Calibration, a (3, 3) K, a (V, 3, 3) stack of Ks, or a dict with ``K`` or
-    ``Ks`` and optionally ``poses`` ((R, t) per view, ``X_v = R X_0 + t``) and ``points``
-    ((N, 3) in the frame of those poses)."""
+    ``Ks`` and optionally ``poses`` ((R, t) per view, ``X_v = R X_0 + t``), ``points``
+    ((N, 3) in the frame of those poses) and ``distortion`` (``(k1,)`` or ``(k1, k2)`` on the
+    normalized radius, the start of a radial model)."""
     poses = points = None
     if isinstance(initial, Calibration):
         if initial.K is None and not initial.Ks:
@@ -63,10 +72,10 @@ def parse_initial(initial: Any, num_views: int, num_points: int) -> Initial:
         src: Mapping[str, Any] = {"K": initial.K, "Ks": initial.Ks, "poses": initial.poses,
                                   "points": pts}
     elif isinstance(initial, Mapping):
-        unknown = set(initial) - {"K", "Ks", "poses", "points"}
+        unknown = set(initial) - {"K", "Ks", "poses", "points", "distortion"}
         if unknown:
             raise InputError(f"initial: unknown keys {sorted(unknown)}; expected K, Ks, poses, "
-                             "points")
+                             "points, distortion")
         src = initial
     else:
         arr = as_float_array(initial, "initial")
@@ -112,4 +121,30 @@ def parse_initial(initial: Any, num_views: int, num_points: int) -> Initial:
         if pts.shape != (num_points, 3):
             raise InputError(f"initial points: expected shape ({num_points}, 3), got {pts.shape}")
         points = pts
-    return Initial(Ks, poses, points)
+    distortion = (0.0, 0.0)
+    if src.get("distortion") is not None:
+        k = require_finite(as_float_array(src["distortion"], "initial distortion"),
+                           "initial distortion").reshape(-1)
+        if not 1 <= len(k) <= 2 or np.abs(k).max() > MAX_RADIAL:
+            raise InputError("initial distortion: expected (k1,) or (k1, k2) with |k| <= "
+                             f"{MAX_RADIAL:g}, got {k.tolist()}")
+        distortion = (float(k[0]), float(k[1]) if len(k) > 1 else 0.0)
+    return Initial(Ks, poses, points, distortion)
+
+
+def undistorted_tracks(tracks: Tracks, Ks: list[np.ndarray],
+                       distortion: tuple[float, float]) -> Tracks:
+    """The tracks a pinhole with the same ``Ks`` would see under the radial ``distortion``
+    ``(k1, k2)`` (normalized radius): the start of a radial model is triangulated from them.
+    Observations beyond the radius that distortion reaches keep their pixels."""
+    if not any(distortion):
+        return tracks
+    xy = tracks.xy.copy()
+    for v in range(tracks.num_views):
+        sel = tracks.view == v
+        K = Ks[v]
+        cam = Camera("RADIAL", 0.5 * (K[0, 0] + K[1, 1]), K[0, 2], K[1, 2],
+                     (float(distortion[0]), float(distortion[1])))
+        und = cam.undistort_pixels(xy[sel], beyond="nan")
+        xy[sel] = np.where(np.isnan(und), xy[sel], und)
+    return replace(tracks, xy=xy)

@@ -129,7 +129,10 @@ class _Normal:
         # Jacobi scaling: the camera parameters differ in units by orders of magnitude
         d = np.sqrt(np.maximum(np.diag(S), 1e-300))
         try:
-            dc = -np.linalg.solve(0.5 * (S + S.T) / np.outer(d, d), rhs / d) / d
+            # a parameter without effect (a zero diagonal) overflows: the caller rejects a
+            # non-finite step and damps more
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                dc = -np.linalg.solve(0.5 * (S + S.T) / np.outer(d, d), rhs / d) / d
         except np.linalg.LinAlgError:
             return None
         # back-substitution: dx_j = -V_j^-1 (g_j + W_j^T dc)
@@ -163,6 +166,7 @@ def refine_points(p: Problem, x: np.ndarray, r: np.ndarray, loss: str, f_scale: 
         tr = np.trace(V, axis1=1, axis2=2)
         V += (1e-9 * tr + 1e-300)[:, None, None] * np.eye(pd)
         d = -np.linalg.solve(V, g[:, :, None])[:, :, 0]
+        d[~np.all(np.isfinite(d), axis=1)] = 0.0  # a point with no finite step stays
         x_new = x.copy()
         x_new[nc:] += d.ravel()
         r_new = p.residuals(x_new)
@@ -200,7 +204,7 @@ def solve_schur(problem: Problem, x0: np.ndarray, *, loss: str = "linear",
         normal = _Normal(p, lay, x, r, loss, f_scale)
         while nfev < max_nfev:
             step = normal.step(p, lay, lam)
-            if step is None:
+            if step is None or not np.all(np.isfinite(step)):  # singular at this damping
                 lam *= 10.0
                 if lam > MAX_DAMPING:
                     status, message = 4, "the damped reduced system stayed singular"

@@ -14,7 +14,7 @@ from ..validation import as_count, as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import PairPoses, initialize
-from ._observations import parse_initial
+from ._observations import parse_initial, undistorted_tracks
 
 __all__ = ["LOSSES", "MODELS", "refine_calibration", "tracks_from_views"]
 
@@ -330,8 +330,15 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
     if np.count_nonzero(counts >= 2) < 6:
         raise InputError(f"observations: expected at least 6 points seen in two or more "
                          f"views, got {int(np.count_nonzero(counts >= 2))}")
-    candidates, notes = initialize(tracks, init, motion, pair_poses)
-    intr = intrinsics_model(model, init.Ks)
+    if any(init.distortion) and model not in ("f+k1", "f+k1k2"):
+        raise InputError(f"initial distortion: given for model {model!r}, which has none; "
+                         "use 'f+k1' or 'f+k1k2'")
+    if model == "f+k1" and init.distortion[1] != 0.0:
+        raise InputError("initial distortion: model 'f+k1' has no k2")
+    # a radial start: the initial points are triangulated from the undistorted observations
+    candidates, notes = initialize(undistorted_tracks(tracks, init.Ks, init.distortion), init,
+                                   motion, pair_poses)
+    intr = intrinsics_model(model, init.Ks, init.distortion)
     out: Outcome | str = "no initialization"
     used = ""
     for k, (kind, R, t, X) in enumerate(candidates):

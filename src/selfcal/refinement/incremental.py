@@ -31,7 +31,7 @@ from ._init import (
 )
 from ._schur import solve_schur
 
-__all__ = ["Registration", "adjust_poses_and_points", "register_views"]
+__all__ = ["Registration", "adjust_at_focal", "adjust_poses_and_points", "register_views"]
 
 #: Fewest triangulated points a view must see to be registered.
 MIN_REGISTRATION_POINTS = 12
@@ -105,15 +105,27 @@ def adjust_poses_and_points(tracks: Tracks, Ks: list[np.ndarray], R: np.ndarray,
     """Bundle adjustment of the poses and points alone, the intrinsics held at ``Ks``
     (Schur-complement Levenberg-Marquardt). View 0 is the world frame and ``scale_view``
     has a unit translation. Returns ``(R, t, X, residuals (M, 2))``."""
+    R, t, X, _, res = adjust_at_focal(tracks, Ks, (), R, t, X, scale_view=scale_view,
+                                      loss=loss, f_scale=f_scale, max_nfev=max_nfev)
+    return R, t, X, res
+
+
+def adjust_at_focal(tracks: Tracks, Ks: list[np.ndarray], radial: tuple[float, ...],
+                    R: np.ndarray, t: np.ndarray, X: np.ndarray, *, scale_view: int = 1,
+                    loss: str = "huber", f_scale: float = 2.0, max_nfev: int = 50
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`adjust_poses_and_points` with the radial terms ``radial`` (``(k1,)`` or
+    ``(k1, k2)`` starts; empty for a pinhole) adjusted too, the focal lengths and principal
+    points held at ``Ks``. Returns ``(R, t, X, radial terms, residuals (M, 2))``."""
     s = float(np.linalg.norm(t[scale_view]))
     t = t / s
     X = np.column_stack([X[:, :3], X[:, 3] * s])  # the same points in the rescaled world
     X = X / np.linalg.norm(X, axis=1, keepdims=True)
-    p = Problem(tracks.view, tracks.point, tracks.xy, fixed_intrinsics(Ks), R, t, X, False,
-                scale_view)
+    p = Problem(tracks.view, tracks.point, tracks.xy, fixed_intrinsics(Ks, radial), R, t, X,
+                False, scale_view)
     sol = solve_schur(p, p.x0(), loss=loss, f_scale=f_scale, max_nfev=max_nfev, tol=1e-8)
     st = p.decode(sol.x)
-    return st["R"], st["t"], st["X"], sol.residuals
+    return st["R"], st["t"], st["X"], st["theta"], sol.residuals
 
 
 def _pnp(K: np.ndarray, X: np.ndarray, xy: np.ndarray, threshold: float,

@@ -1,5 +1,5 @@
 """The profile likelihood of the focal length: the bundle adjustment's cost re-minimised over
-every pose and point at each fixed f.
+every pose and point (and radial term) at each fixed f.
 
 Where the views determine f the profile is a sharp valley whose curvature is the inverse
 variance; along a critical motion sequence (a pure translation, a rotation about the optical
@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError
 from ..results import Calibration
 from ..tracks import Tracks
-from .incremental import adjust_poses_and_points
+from .incremental import adjust_at_focal
 
 __all__ = ["FocalProfile", "focal_profile"]
 
@@ -88,16 +88,23 @@ class FocalProfile:
         return [[float(a), float(b)] for a, b in zip(self.f, self.cost)]
 
 
+#: The bundle-adjustment models whose focal length the profile follows: the pinhole and the
+#: radial ones (their radial terms are re-minimised at each f with the poses and points).
+PROFILED_MODELS = ("f", "f+k1", "f+k1k2")
+
+
 def _start(cal: Calibration, tracks: Tracks) -> tuple[Tracks, np.ndarray, np.ndarray,
-                                                      np.ndarray, np.ndarray]:
+                                                      np.ndarray, np.ndarray,
+                                                      tuple[float, ...]]:
     """The inlier observations of points with two of them, and the optimum's poses,
-    homogeneous points and per-view K (InputError for a result this does not apply to)."""
+    homogeneous points, per-view K and radial terms (InputError for a result this does not
+    apply to)."""
     sc = cal.diagnostics.scores
-    if not cal or sc.get("model") != "f" or sc.get("points_are_directions"):
+    if not cal or sc.get("model") not in PROFILED_MODELS or sc.get("points_are_directions"):
         raise InputError("calibration: expected the truthy result of refine_calibration for "
-                         "model 'f' in general motion (poses and 3-D points), got "
-                         f"status {cal.status}, model {sc.get('model')!r}, motion "
-                         f"{sc.get('motion')!r}")
+                         f"a model of {PROFILED_MODELS} in general motion (poses and 3-D "
+                         f"points), got status {cal.status}, model {sc.get('model')!r}, "
+                         f"motion {sc.get('motion')!r}")
     inl = np.asarray(sc["inliers"], dtype=bool)
     if len(inl) != len(tracks.view):
         raise InputError(f"tracks: expected the {len(inl)} observations the calibration was "
@@ -114,7 +121,8 @@ def _start(cal: Calibration, tracks: Tracks) -> tuple[Tracks, np.ndarray, np.nda
     R = np.stack([r for r, _ in cal.poses])
     t = np.stack([v for _, v in cal.poses])
     Ks = np.array(cal.Ks if cal.Ks is not None else [cal.K] * len(R), dtype=np.float64)
-    return sub, R, t, X, Ks
+    radial = tuple(float(sc["parameters"][k]) for k in ("k1", "k2") if k in sc["parameters"])
+    return sub, R, t, X, Ks, radial
 
 
 def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PROFILE_SPAN,
@@ -127,7 +135,8 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     tracks : Tracks
         The observations given to :func:`~selfcal.refinement.refine_calibration`.
     calibration : Calibration
-        Its truthy result for model ``"f"`` in general motion (poses and points).
+        Its truthy result for model ``"f"``, ``"f+k1"`` or ``"f+k1k2"`` in general motion
+        (poses and points); the radial terms are re-minimised at each f.
     span : float
         Half-width of the grid in ``log f``.
     num_points : int
@@ -143,7 +152,8 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     Raises
     ------
     InputError
-        A falsy calibration, one of another model or of a pure rotation, or tracks that are
+        A falsy calibration, one of another model (a free principal point, per-view focal
+        lengths) or of a pure rotation, or tracks that are
         not the ones it was fitted to.
 
     Notes
@@ -153,7 +163,7 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     its way out from the optimum. ``Delta chi^2 = (C(f) - C_min) / sigma^2`` is then the
     profile log-likelihood ratio (times two) of Gaussian noise.
     """
-    sub, R, t, X, Ks = _start(calibration, tracks)
+    sub, R, t, X, Ks, radial = _start(calibration, tracks)
     V = sub.num_views
     f0 = float(Ks[0, 0, 0])
     sd = float((calibration.std or {}).get("f", np.nan))
@@ -163,22 +173,21 @@ def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PRO
     grid = np.unique(np.round(np.concatenate([[0.0], logs, fine]), 12))
     costs = np.full(len(grid), np.nan)
     m = len(sub.view)
-    dof = max(2 * m - (6 * (V - 1) - 1) - 3 * sub.num_points, 1)
+    dof = max(2 * m - (6 * (V - 1) - 1) - 3 * sub.num_points - len(radial), 1)
     scale_view = int(np.argmax(np.linalg.norm(t[1:], axis=1)) + 1) if V > 1 else 1
     centre = int(np.argmin(np.abs(grid)))
 
-    def solve(k: int, start: tuple[np.ndarray, np.ndarray, np.ndarray]
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def solve(k: int, start: tuple[tuple[float, ...], np.ndarray, np.ndarray, np.ndarray]
+              ) -> tuple[tuple[float, ...], np.ndarray, np.ndarray, np.ndarray]:
         scaled = Ks.copy()
         scaled[:, 0, 0] *= np.exp(grid[k])
         scaled[:, 1, 1] *= np.exp(grid[k])
-        Rk, tk, Xk, res = adjust_poses_and_points(sub, list(scaled), *start,
-                                                  scale_view=scale_view, loss="linear",
-                                                  max_nfev=max_iterations)
+        Rk, tk, Xk, kk, res = adjust_at_focal(sub, list(scaled), *start, scale_view=scale_view,
+                                              loss="linear", max_nfev=max_iterations)
         costs[k] = float(np.sum(res * res))
-        return Rk, tk, Xk
+        return tuple(float(v) for v in kk), Rk, tk, Xk
 
-    at_optimum = solve(centre, (R, t, X))
+    at_optimum = solve(centre, (radial, R, t, X))
     for direction in (1, -1):  # outwards, each from its neighbour's solution
         state = at_optimum
         for k in range(centre + direction, len(grid) if direction > 0 else -1, direction):
