@@ -223,10 +223,19 @@ def test_motorcycle_exits_3_with_a_reason(shared_data, tmp_path, capsys):
     assert data["pairs"][0]["configuration"] == "PURE_TRANSLATION"
 
 
-def test_chessboard_frames_refuse_or_cover_their_error(shared_data):
+def test_chessboard_frames_are_calibrated_with_their_lens_distortion(shared_data):
+    """Issue 13's target on every 5th frame: f within 5 % and 3 reported sigmas, k1 of the
+    right sign and within 30 % of the dataset's. No pinhole explains these frames (k1 r^2 =
+    -0.27 at the corners; the pairs' focal lengths spread over 93-2799 px), so all the views
+    are reconstructed together with a radial camera."""
     c = load_chessboard(shared_data)
-    r = selfcal.calibrate_images(c.images[::3], progress=False)
-    _assert_refused_or_covered(r, c.focal)
+    r = selfcal.calibrate_images(c.images[::5], progress=False)
+    assert r, r.reason
+    assert abs(r.f / c.focal - 1) < 0.05 and abs(r.f - c.focal) <= STD_COVERAGE * r.f_std
+    assert r.camera_model in ("SIMPLE_RADIAL", "RADIAL")
+    k1_true = c.normalized_distortion[0]
+    assert r.distortion[0] < 0 and abs(r.distortion[0] / k1_true - 1) < 0.3, r.distortion
+    assert "multi-view" in r.method and r.camera_model in r.method
 
 
 def test_temple_sparse_ring_refuses_or_covers_its_error(shared_data):

@@ -459,6 +459,13 @@ class ChessboardSequence:
     def focal(self) -> float:
         return float(0.5 * (self.K[0, 0] + self.K[1, 1]))
 
+    @property
+    def normalized_distortion(self) -> tuple[float, float]:
+        """``(k1, k2)`` on the normalized radius ``r / f`` (COLMAP's and OpenCV's
+        convention): ``k1 f^2`` and ``k2 f^4`` of the pixel-radius ``D``."""
+        f = self.focal
+        return float(self.D[0] * f**2), float(self.D[1] * f**4)
+
     def pose(self, frame: int) -> tuple[np.ndarray, np.ndarray]:
         """``(R, t)`` of 1-based ``frame``: ``X_cam = R X_world + t``."""
         return rotation_from_axis_angle(self.rvecs[frame - 1]), self.tvecs[frame - 1].copy()

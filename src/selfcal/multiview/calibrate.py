@@ -12,14 +12,16 @@ or multi-modal profile).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..geometry import image_center, intrinsics
+from ..geometry.camera import Camera
 from ..refinement import (
+    CAMERA_MODELS,
     FocalProfile,
     focal_profile,
     refine_calibration,
@@ -27,7 +29,7 @@ from ..refinement import (
 )
 from ..results import Calibration, Diagnostics, ResultBase, Status
 from ..tracks import Tracks, as_tracks
-from ..validation import as_count, as_positive, as_rng, as_vector
+from ..validation import as_count, as_positive, as_rng, as_vector, choice
 from .motion import SequenceMotion, describe_motion
 
 __all__ = ["MultiViewOptions", "ViewsCalibration", "calibrate_views", "sweep_focal_lengths"]
@@ -73,6 +75,17 @@ class MultiViewOptions:
     profile : bool
         Compute the profile likelihood of f (it decides the critical motions; without it the
         covariance of the optimum alone does).
+    camera_model : {"SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"}
+        The model of every bundle adjustment: one f, and the radial terms k1 (and k2) on the
+        normalized radius, shared by the views (COLMAP's names).
+    sweep_distortion : tuple of float
+        With a radial camera model, each focal hypothesis is tried with each of these
+        starting distortions, as the division model's ``lambda`` (``n = u / (1 + lambda
+        |u|^2)``, normalized radius; closed-form undistortion at any radius): the views are
+        undistorted with it before they are registered, and the radial terms start at its
+        polynomial equivalent (``k1 = lambda``, ``k2 = 2 lambda^2``). 0 to -0.3 covers
+        standard lenses to wide-angle barrel distortion (a pixel at the image corner moved
+        by up to a quarter of its radius), where an undistorted registration fails.
     """
 
     sweep_fov_deg: tuple[float, ...] = (20.0, 30.0, 45.0, 65.0, 90.0, 120.0)
@@ -83,8 +96,14 @@ class MultiViewOptions:
     bundle_max_iterations: int = 60
     max_tracks: int = 1000
     profile: bool = True
+    camera_model: str = "SIMPLE_PINHOLE"
+    sweep_distortion: tuple[float, ...] = (0.0, -0.15, -0.3)
 
     def __post_init__(self) -> None:
+        choice(self.camera_model, "camera_model", tuple(CAMERA_MODELS))
+        lams = tuple(float(v) for v in self.sweep_distortion)
+        if not lams or not all(-1.0 < v < 1.0 for v in lams):
+            raise InputError(f"sweep_distortion: expected values in (-1, 1), got {lams}")
         fovs = tuple(float(v) for v in self.sweep_fov_deg)
         if not all(0.0 < v < 180.0 for v in fovs):
             raise InputError(f"sweep_fov_deg: expected angles in (0, 180) degrees, got {fovs}")
@@ -123,6 +142,11 @@ class ViewsCalibration(ResultBase):
         ``registered`` count and the robust ``cost``.
     rms_error : float or None
     num_tracks : int
+    camera_model : str
+        The camera model of the bundle adjustment (``options.camera_model``).
+    distortion, distortion_std : tuple of float
+        Its radial terms (k1, k2 on the normalized radius) and their standard deviations;
+        empty for the pinhole.
     diagnostics : Diagnostics
     """
 
@@ -139,6 +163,9 @@ class ViewsCalibration(ResultBase):
     hypotheses: tuple[dict[str, Any], ...] = field(default=(), repr=False)
     rms_error: float | None = None
     num_tracks: int = 0
+    camera_model: str = "SIMPLE_PINHOLE"
+    distortion: tuple[float, ...] = ()
+    distortion_std: tuple[float, ...] = ()
     diagnostics: Diagnostics = field(default_factory=Diagnostics, repr=False)
 
     @property
@@ -154,6 +181,30 @@ def sweep_focal_lengths(image_size: tuple[float, float],
     return [0.5 * w / np.tan(np.radians(v) / 2.0) for v in fov_deg]
 
 
+def _radial(cal: Calibration | None) -> tuple[float, ...]:
+    """The radial terms (k1, k2) a bundle adjustment estimated (empty for a pinhole)."""
+    if cal is None or not cal.diagnostics.scores.get("parameters"):
+        return ()
+    par = cal.diagnostics.scores["parameters"]
+    return tuple(float(par[k]) for k in ("k1", "k2") if k in par)
+
+
+def _from_division(lam: float, model: str) -> tuple[float, ...]:
+    """The radial terms of ``model`` closest to the division model's ``lam`` near the centre
+    (``u = n (1 + lam r^2 + 2 lam^2 r^4 + ...)``)."""
+    return {"f": (), "f+k1": (lam,), "f+k1k2": (lam, 2.0 * lam * lam)}[model]
+
+
+def _undistorted(tracks: Tracks, camera: Camera | None) -> Tracks:
+    """The tracks a pinhole with the camera's f and principal point would see; observations
+    beyond the radius the distortion reaches are dropped."""
+    if camera is None or camera.model == "SIMPLE_PINHOLE" or not any(camera.params):
+        return tracks
+    xy = camera.undistort_pixels(tracks.xy, beyond="nan")
+    ok = np.all(np.isfinite(xy), axis=1)
+    return replace(tracks, xy=np.where(ok[:, None], xy, tracks.xy)).select_observations(ok)
+
+
 @dataclass
 class _Reconstruction:
     f0: float
@@ -166,13 +217,20 @@ class _Reconstruction:
     note: str = ""
     status: Status = Status.TOO_FEW_INLIERS
     R: np.ndarray | None = None  # rotations of the registered views (for naming the motion)
+    lam0: float = 0.0  # the starting distortion (division model)
 
     @property
     def f(self) -> float | None:
         return float(self.cal.K[0, 0]) if self.cal else None
 
+    @property
+    def k1(self) -> float:
+        k = _radial(self.cal) if self.cal else ()
+        return k[0] if k else 0.0
+
     def summary(self) -> dict[str, Any]:
-        return {"f0": self.f0, "source": self.source, "f": self.f,
+        return {"f0": self.f0, "distortion0": self.lam0, "source": self.source, "f": self.f,
+                "distortion": list(_radial(self.cal)) if self.cal else [],
                 "registered": int(len(self.views)) if self.cal else 0, "cost": self.cost,
                 "note": self.note}
 
@@ -190,9 +248,12 @@ def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, cal: Calibration | N
     t = np.stack([v for _, v in cal.poses])
     X = P[rec_tracks.point]
     Y = np.einsum("mij,mj->mi", R[rec_tracks.view], X) + t[rec_tracks.view]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p = np.stack([K[0, 0] * Y[:, 0] / Y[:, 2] + K[0, 2],
-                      K[1, 1] * Y[:, 1] / Y[:, 2] + K[1, 2]], 1)
+    k1, k2 = (*_radial(cal), 0.0, 0.0)[:2]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        n = Y[:, :2] / Y[:, 2:]
+        r2 = np.sum(n * n, axis=1)
+        n = n * (1.0 + k1 * r2 + k2 * r2 * r2)[:, None]
+        p = np.stack([K[0, 0] * n[:, 0] + K[0, 2], K[1, 1] * n[:, 1] + K[1, 2]], 1)
         e2 = np.sum((p - rec_tracks.xy) ** 2, axis=1)
     e2 = np.where(np.isfinite(e2) & (Y[:, 2] > 0), e2, tau**2)
     seen = len(rec_tracks.view)
@@ -201,10 +262,11 @@ def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, cal: Calibration | N
 
 def _adjust(tracks: Tracks, registered: np.ndarray, K: np.ndarray,
             poses: Sequence[tuple[np.ndarray, np.ndarray]] | None, R: np.ndarray | None,
-            t: np.ndarray | None, num_tracks: int, iterations: int
-            ) -> tuple[Tracks, np.ndarray, Calibration]:
-    """Bundle adjustment (f free) of the registered views over their ``num_tracks`` longest
-    tracks, from ``poses`` (one per registered view) or the registration's ``R``, ``t``."""
+            t: np.ndarray | None, num_tracks: int, iterations: int, model: str = "f",
+            distortion: tuple[float, ...] = ()) -> tuple[Tracks, np.ndarray, Calibration]:
+    """Bundle adjustment (f and the radial terms of ``model`` free, from ``distortion``) of
+    the registered views over their ``num_tracks`` longest tracks, from ``poses`` (one per
+    registered view) or the registration's ``R``, ``t``."""
     sub, kept = tracks.select_views(registered).compact_views()
     lengths = sub.lengths
     keep = np.zeros(sub.num_points, dtype=bool)
@@ -213,35 +275,50 @@ def _adjust(tracks: Tracks, registered: np.ndarray, K: np.ndarray,
     if poses is None:
         assert R is not None and t is not None
         poses = [(R[v], t[v]) for v in kept]
-    cal = refine_calibration(sub, {"K": K, "poses": list(poses)}, model="f", motion="general",
-                             max_iterations=iterations)
+    init: dict[str, Any] = {"K": K, "poses": list(poses)}
+    if any(distortion):
+        init["distortion"] = distortion
+    cal = refine_calibration(sub, init, model=model, motion="general", max_iterations=iterations)
     return sub, kept, cal
 
 
 def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float],
                  pair_poses_at: PairPosesAt | None, opts: MultiViewOptions,
-                 gen: np.random.Generator) -> _Reconstruction:
-    """Register at ``f0`` and bundle-adjust with f free, repeated at the refined f while more
-    views register (on :data:`QUICK_TRACKS_FRACTION` of the tracks: the rounds only move f
-    and the poses near the optimum), then the full adjustment from the best round; when
-    :data:`SETTLED_FRACTION` of the views register at once, the full adjustment directly."""
+                 gen: np.random.Generator, lam0: float = 0.0) -> _Reconstruction:
+    """Register at ``f0`` (the views undistorted by the division model's ``lam0``) and
+    bundle-adjust with f (and the radial terms) free, repeated at the refined intrinsics
+    while more views register (on :data:`QUICK_TRACKS_FRACTION` of the tracks: the rounds
+    only move f and the poses near the optimum), then the full adjustment from the best
+    round; when :data:`SETTLED_FRACTION` of the views register at once, the full adjustment
+    directly."""
+    model = CAMERA_MODELS[opts.camera_model]
     f = f0
+    radial = _from_division(lam0, model)
+    camera = Camera("DIVISION", f0, pp[0], pp[1], (lam0,)) if radial else None
     tau = opts.registration_threshold
     quick = max(opts.max_tracks // QUICK_TRACKS_FRACTION, 100)
     best: tuple[np.ndarray, Calibration, dict[int, str]] | None = None
     failure: _Reconstruction | None = None
+
+    def failed(kept: np.ndarray, unregistered: dict[int, str], note: str,
+               status: Status = Status.TOO_FEW_INLIERS,
+               R: np.ndarray | None = None) -> _Reconstruction:
+        return _Reconstruction(f0, source, None, None, kept, unregistered,
+                               _robust_cost(tracks, None, None, tau), note, status, R, lam0)
+
     for _ in range(opts.rounds):
         K = intrinsics(f, pp)
-        known = pair_poses_at(K) if pair_poses_at is not None else None
-        reg = register_views(tracks, K, pair_poses=known, threshold=tau, rng=gen)
+        # the pairs' F saw the distorted pixels: their poses seed an undistorted registration
+        known = pair_poses_at(K) if pair_poses_at is not None and camera is None else None
+        reg = register_views(_undistorted(tracks, camera), K, pair_poses=known, threshold=tau,
+                             rng=gen)
         n = int(reg.registered.sum())
         if best is not None and n <= int(best[0].sum()):
             break
         kept = np.nonzero(reg.registered)[0]
         if n < max(opts.min_registered_views, 2):
-            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, None, tau),
-                                      f"only {n} views could be registered at f = {f:.0f} px")
+            failure = failed(kept, reg.unregistered,
+                             f"only {n} views could be registered at f = {f:.0f} px")
             break
         # most views registered already: no round will add many, so adjust in full at once
         final = n >= SETTLED_FRACTION * tracks.num_views
@@ -249,45 +326,47 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
             cal = None
             if not final:
                 _, _, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t, quick,
-                                    max(opts.bundle_max_iterations // 2, 10))
+                                    max(opts.bundle_max_iterations // 2, 10), model, radial)
             if not cal:  # the quick adjustment is not the judge
                 sub, kept_full, cal = _adjust(tracks, reg.registered, K, None, reg.R, reg.t,
-                                              opts.max_tracks, opts.bundle_max_iterations)
+                                              opts.max_tracks, opts.bundle_max_iterations,
+                                              model, radial)
                 if final and cal:
                     return _Reconstruction(f0, source, cal, sub, kept_full, reg.unregistered,
                                            _robust_cost(tracks, sub, cal, tau),
                                            status=Status.OK,
-                                           R=np.stack([r for r, _ in cal.poses]))
+                                           R=np.stack([r for r, _ in cal.poses]), lam0=lam0)
         except InputError as exc:
-            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, None, tau),
-                                      f"the bundle adjustment could not start: {exc}")
+            failure = failed(kept, reg.unregistered,
+                             f"the bundle adjustment could not start: {exc}")
             break
         if not cal:
             # the data do not pin f at this start (or the solve failed): no reconstruction,
             # but its status and motion say why
-            failure = _Reconstruction(f0, source, None, None, kept, reg.unregistered,
-                                      _robust_cost(tracks, None, None, tau),
-                                      cal.diagnostics.message, cal.status, reg.R[kept])
+            failure = failed(kept, reg.unregistered, cal.diagnostics.message, cal.status,
+                             reg.R[kept])
             break
         best = (reg.registered.copy(), cal, reg.unregistered)
         if n == tracks.num_views:
             break
-        f = float(cal.K[0, 0])
+        f, radial = float(cal.K[0, 0]), _radial(cal)
+        if radial:
+            try:
+                camera = Camera(opts.camera_model, f, pp[0], pp[1], radial)
+            except InputError:  # a diverged radial term: no better start than the last
+                break
     if best is None:
         assert failure is not None
         return failure
     registered, cal, unregistered = best
     sub, kept, full = _adjust(tracks, registered, cal.K, cal.poses, None, None,
-                              opts.max_tracks, opts.bundle_max_iterations)
+                              opts.max_tracks, opts.bundle_max_iterations, model, _radial(cal))
     if not full:
-        return _Reconstruction(f0, source, None, None, kept, unregistered,
-                               _robust_cost(tracks, None, None, tau),
-                               full.diagnostics.message, full.status,
-                               np.stack([r for r, _ in cal.poses]))
+        return failed(kept, unregistered, full.diagnostics.message, full.status,
+                      np.stack([r for r, _ in cal.poses]))
     return _Reconstruction(f0, source, full, sub, kept, unregistered,
                            _robust_cost(tracks, sub, full, tau), status=Status.OK,
-                           R=np.stack([r for r, _ in full.poses]))
+                           R=np.stack([r for r, _ in full.poses]), lam0=lam0)
 
 
 def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
@@ -296,6 +375,7 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                     focal_hypotheses: Sequence[float] = (),
                     prior_focal: float | None = None,
                     pair_poses_at: PairPosesAt | None = None,
+                    principal_point_std: float | None = None,
                     options: MultiViewOptions | None = None,
                     rng: np.random.Generator | int | None = 0) -> ViewsCalibration:
     """One shared focal length from all the views: registration and bundle adjustment per
@@ -316,6 +396,11 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
     pair_poses_at : callable, optional
         ``K -> {(i, j): (R, t)}``: relative poses of view pairs at ``K`` (e.g. from each
         pair's robust F through ``E = K^T F K``) for the seed of the registration.
+    principal_point_std : float, optional
+        Standard deviation (px) of an assumed principal point (e.g. the image centre): the
+        change of f when the best reconstruction is re-adjusted with the principal point
+        moved by it in x, and in y, is added to ``f_std`` (in quadrature). Default: the
+        principal point is taken as known.
     options : MultiViewOptions, optional
     rng : Generator, int or None
         Seeds the RANSAC of the registration.
@@ -344,6 +429,8 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         float(v) for v in as_vector(principal_point, "principal_point", 2))
     tracks = as_tracks(observations)
     gen = as_rng(rng)
+    pp_std = None if principal_point_std is None else as_positive(principal_point_std,
+                                                                  "principal_point_std")
     hyps: list[tuple[float, str]] = []
     for f in focal_hypotheses:
         hyps.append((as_positive(f, "focal_hypotheses"), "pair"))
@@ -352,11 +439,14 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
     hyps += [(f, "sweep") for f in sweep_focal_lengths(size, opts.sweep_fov_deg)]
     hyps = _distinct(hyps)
     recs: list[_Reconstruction] = []
-    for f0, src in hyps:
-        # a hypothesis that a previous reconstruction already converged near is not redone
-        if any(r.f is not None and abs(np.log(f0 / r.f)) < 0.05 for r in recs):
+    lams = opts.sweep_distortion if opts.camera_model != "SIMPLE_PINHOLE" else (0.0,)
+    starts = [(f0, src, lam) for f0, src in hyps for lam in lams]
+    for f0, src, lam in starts:
+        # a start that a previous reconstruction already converged near is not redone
+        if any(r.f is not None and abs(np.log(f0 / r.f)) < 0.05 and abs(r.k1 - lam) < 0.05
+               for r in recs):
             continue
-        recs.append(_reconstruct(tracks, f0, src, pp, pair_poses_at, opts, gen))
+        recs.append(_reconstruct(tracks, f0, src, pp, pair_poses_at, opts, gen, lam))
         if _settled(recs, tracks.num_views):
             break
     summaries = tuple(r.summary() for r in recs)
@@ -383,7 +473,7 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                                 unregistered=worst.unregistered, hypotheses=summaries,
                                 diagnostics=Diagnostics(message=reason, scores=notes))
     best = min(good, key=lambda r: r.cost)
-    return _decide(best, tracks, pp, opts, summaries, notes)
+    return _decide(best, tracks, pp, opts, summaries, notes, pp_std)
 
 
 def _settled(recs: list[_Reconstruction], num_views: int) -> bool:
@@ -412,9 +502,30 @@ def _distinct(hyps: list[tuple[float, str]]) -> list[tuple[float, str]]:
     return out
 
 
+def _pp_sensitivity(best: _Reconstruction, pp: tuple[float, float], delta: float,
+                    opts: MultiViewOptions) -> float:
+    """How far f moves (px, x and y in quadrature) when the best reconstruction is
+    re-adjusted with the principal point moved by ``delta`` px in x, and in y."""
+    cal = best.cal
+    assert cal and best.tracks is not None and best.f is not None
+    init: dict[str, Any] = {"poses": list(cal.poses)}
+    if any(_radial(cal)):
+        init["distortion"] = _radial(cal)
+    moves = []
+    for dx, dy in ((delta, 0.0), (0.0, delta)):
+        moved = refine_calibration(best.tracks, {**init, "K": intrinsics(best.f, (pp[0] + dx,
+                                                                                  pp[1] + dy))},
+                                   model=CAMERA_MODELS[opts.camera_model], motion="general",
+                                   max_iterations=opts.bundle_max_iterations)
+        if not moved:
+            return float("inf")
+        moves.append(float(moved.K[0, 0]) - best.f)
+    return float(np.hypot(*moves))
+
+
 def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
             opts: MultiViewOptions, summaries: tuple[dict[str, Any], ...],
-            notes: dict[str, Any]) -> ViewsCalibration:
+            notes: dict[str, Any], pp_std: float | None = None) -> ViewsCalibration:
     """Accept the best reconstruction's f when its profile (or covariance) pins it."""
     cal = best.cal
     assert cal and best.tracks is not None
@@ -424,16 +535,25 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
     motion = describe_motion(R)
     prof = focal_profile(best.tracks, cal) if opts.profile else None
     views = tuple(int(v) for v in best.views)
+    radial = _radial(cal)
+    radial_std = tuple(float((cal.std or {}).get(k, np.nan)) for k in ("k1", "k2")[:len(radial)])
     common = dict(principal_point=pp, registered=views, unregistered=best.unregistered,
                   poses=tuple(cal.poses), profile=prof, motion=motion, hypotheses=summaries,
-                  rms_error=cal.rms_error, num_tracks=int(best.tracks.num_points))
+                  rms_error=cal.rms_error, num_tracks=int(best.tracks.num_points),
+                  camera_model=opts.camera_model, distortion=radial, distortion_std=radial_std)
     scores = {**notes, "bundle_std": sd, "registered": views}
     if prof is not None:
         scores.update(profile_std=prof.f_std, profile_interval=prof.interval,
                       profile_flat=prof.flat, profile_second_minimum=prof.second_minimum)
     std = max(sd, prof.f_std) if prof is not None and np.isfinite(prof.f_std) else sd
+    if pp_std is not None:
+        sens = _pp_sensitivity(best, pp, pp_std, opts)
+        scores["principal_point_sensitivity"] = sens
+        std = float(np.hypot(std, sens))
+    lens = "".join(f", {k} = {v:.3g} +- {e:.2g}" for k, v, e in zip(("k1", "k2"), radial,
+                                                                     radial_std))
     what = (f"{len(views)} of {tracks.num_views} views registered, {best.tracks.num_points} "
-            f"tracks, RMS {cal.rms_error:.2f} px")
+            f"tracks, RMS {cal.rms_error:.2f} px, {opts.camera_model}{lens}")
     why = ""
     if prof is not None and prof.flat:
         why = "the profile of f is flat"

@@ -521,8 +521,26 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
             reason += f"; the {prior_source} prior ({prior:.0f} px) is not used as a substitute"
         timings["total"] = time.perf_counter() - t_start
         return _fail(status, reason, common)
-    return _calibrate_general(general, pairs, features, views, pp, estimate_pp, prior, opts,
-                              common, t_start)
+    out = _calibrate_general(general, pairs, features, views, pp, estimate_pp, prior, opts,
+                             common, t_start)
+    spread = out.diagnostics.scores.get("relative_spread", 0.0)
+    if (not out and shared and len(views) >= 3 and opts.camera_model != "SIMPLE_PINHOLE"
+            and spread > opts.max_relative_spread):
+        # the pairs' focal lengths disagree: the pinhole model does not explain the images,
+        # most often because of a strong lens distortion, which all the views together with
+        # radial terms may determine
+        common["scores"] = out.diagnostics.scores
+        model = "RADIAL" if opts.camera_model == "auto" else opts.camera_model
+        rescue = _calibrate_multiview(pairs, features, pp, prior, opts, common, t_start,
+                                      camera_model=model)
+        if rescue is not None and rescue:
+            return rescue
+        why = "nothing to reconstruct" if rescue is None else rescue.reason
+        reason = f"{out.reason}; all the views with a {model} camera did not determine K " \
+                 f"either ({why})"
+        return dataclasses.replace(out, reason=reason, diagnostics=dataclasses.replace(
+            out.diagnostics, message=reason))
+    return out
 
 
 def _general_pairs(pairs: list[ImagePair]) -> list[ImagePair]:
@@ -534,11 +552,13 @@ def _general_pairs(pairs: list[ImagePair]) -> list[ImagePair]:
 
 def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
                          pp: tuple[float, float], prior: float | None,
-                         opts: CalibrationOptions, common: dict[str, Any], t_start: float
-                         ) -> ImageCalibration | None:
+                         opts: CalibrationOptions, common: dict[str, Any], t_start: float,
+                         camera_model: str = "SIMPLE_PINHOLE") -> ImageCalibration | None:
     """K from all the views (:func:`selfcal.multiview.calibrate_views`) when the pairs alone
     cannot tell; None when there is nothing to reconstruct from (the pairs' own reasons are
-    then reported)."""
+    then reported). With a radial ``camera_model`` (the pairs' focal lengths disagreed, the
+    sign of a lens distortion) the sensitivity to an assumed principal point comes from
+    re-adjusting the reconstruction, since the pairs' distorted F cannot tell it."""
     timings = common["timings"]
     scores = common["scores"]
     size = common["image_size"]
@@ -565,10 +585,15 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
         return out
 
     t = time.perf_counter()
+    radial = camera_model != "SIMPLE_PINHOLE"
+    centre = pp == image_center(size)
     res = calibrate_views(tracks, size, principal_point=pp, focal_hypotheses=hyps,
                           prior_focal=prior, pair_poses_at=poses_at,
+                          principal_point_std=(opts.assumed_principal_point_std * max(size)
+                                               if radial and centre else None),
                           options=MultiViewOptions(
-                              bundle_max_iterations=opts.bundle_max_iterations),
+                              bundle_max_iterations=opts.bundle_max_iterations,
+                              camera_model=camera_model),
                           rng=0)
     timings["multiview"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_start
@@ -585,13 +610,17 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
         out = _fail(Status.DEGENERATE, res.reason, common)
         return dataclasses.replace(out, focal_profile=profile)
     assert res.f is not None and res.f_std is not None
-    # an assumed image-centre principal point is a model error the covariance ignores
+    # an assumed image-centre principal point is a model error the covariance ignores (with
+    # a radial model, calibrate_views has added it)
     sens = 0.0
-    if pp == image_center(size):
+    if centre and not radial:
         sens = _pp_sensitivity(pairs, pp, opts.assumed_principal_point_std * max(size), True)
     std = float(np.hypot(res.f_std, sens))
-    scores["principal_point_sensitivity"] = sens
+    scores["principal_point_sensitivity"] = (
+        res.diagnostics.scores.get("principal_point_sensitivity", 0.0) if radial else sens)
     method = "multi-view bundle adjustment (focal hypotheses, profile likelihood)"
+    if radial:
+        method += f" ({camera_model} camera)"
     reason = res.reason
     if sens > 0:
         reason += (f"; +- {std:.1f} px with the sensitivity to the principal point assumed at "
@@ -602,7 +631,8 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
     return ImageCalibration(status=Status.OK, K=res.K, f=res.f, f_std=std, reason=reason,
                             method=method, field_of_view_deg=field_of_view(res.f, size),
                             num_tracks=res.num_tracks, rms_error=res.rms_error,
-                            focal_profile=profile,
+                            focal_profile=profile, camera_model=res.camera_model,
+                            distortion=res.distortion, distortion_std=res.distortion_std,
                             diagnostics=Diagnostics(message=reason, scores=sc), **common)
 
 
