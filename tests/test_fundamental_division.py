@@ -9,10 +9,12 @@ import pytest
 from selfcal import InputError, Status
 from selfcal.fundamental import sampson_error
 from selfcal.fundamental.division import (
+    distorted_sampson,
     division_fundamental_9pt,
     estimate_fundamental_division,
     undistort_division,
 )
+from selfcal.geometry import rotation_about
 from selfcal.simulation import general_motion
 
 SIZE = (640, 480)
@@ -88,3 +90,52 @@ def test_random_matches_find_no_model():
     assert res.status in (Status.OK, Status.TOO_FEW_INLIERS)
     if res:
         assert res.inliers.mean() < 0.5
+
+
+def test_the_error_is_measured_in_the_distorted_images():
+    """At lambda = 0 it is the Sampson distance; with a strong distortion and 0.5 px of noise
+    on the distorted pixels its RMS is the noise (one constraint: d^2 ~ sigma^2 chi^2_1), where
+    the Sampson distance of the undistorted points would shrink with the compression."""
+    lam = -0.3
+    d1, d2, F, x1, x2 = _pair(lam, 5, n=600)
+    T = np.array([[1 / S, 0, -C[0] / S], [0, 1 / S, -C[1] / S], [0, 0, 1.0]])
+    Fq = np.linalg.inv(T).T @ F @ np.linalg.inv(T)  # F of the scaled undistorted points
+    g = np.random.default_rng(0)
+    q1 = (x1 + g.normal(size=x1.shape) - C) / S
+    q2 = (x2 + g.normal(size=x2.shape) - C) / S
+    assert np.allclose(distorted_sampson(Fq, 0.0, q1, q2),
+                       sampson_error(Fq, q1, q2), rtol=1e-9, atol=0)
+    sigma = 0.5
+    n1 = (d1 + sigma * g.normal(size=d1.shape) - C) / S
+    n2 = (d2 + sigma * g.normal(size=d2.shape) - C) / S
+    rms = S * np.sqrt(np.mean(distorted_sampson(Fq, lam, n1, n2) ** 2))
+    assert 0.9 * sigma < rms < 1.1 * sigma
+    # noise-free: zero
+    assert np.abs(distorted_sampson(Fq, lam, (d1 - C) / S, (d2 - C) / S)).max() < 1e-9
+
+
+@pytest.mark.parametrize("seed, determined", [(11, True), (12, False)])
+def test_a_near_planar_pair_gives_a_plausible_lambda_or_says_it_is_undetermined(seed,
+                                                                              determined):
+    """A nearly planar scene seen with a small baseline: F and lambda trade off. Measured in
+    the undistorted images, a runaway lambda (pulling every point to the centre) fitted
+    best (lambda = 2980 for seed 11); now lambda is bounded, and one that runs to the bound
+    is reported as not determined."""
+    g = np.random.default_rng(seed)
+    K = np.array([[400.0, 0, C[0]], [0, 400.0, C[1]], [0, 0, 1]])
+    X = np.column_stack([g.uniform(-1, 1, 200), g.uniform(-0.7, 0.7, 200),
+                         3.0 + 0.02 * g.normal(size=200)])
+    R = rotation_about([0.2, 1.0, 0.1], np.radians(4.0))
+    t = np.array([0.05, 0.0, 0.01])
+    p1 = (X @ K.T)[:, :2] / X[:, 2:]
+    Y = X @ R.T + t
+    p2 = (Y @ K.T)[:, :2] / Y[:, 2:]
+    x1 = _distort(p1, -0.2) + 0.3 * g.normal(size=p1.shape)
+    x2 = _distort(p2, -0.2) + 0.3 * g.normal(size=p2.shape)
+    r = estimate_fundamental_division(x1, x2, SIZE, rng=0)
+    if determined:
+        assert r, r.diagnostics.message
+        assert abs(r.distortion + 0.2) < 0.1
+    else:
+        assert not r and r.status == Status.DEGENERATE
+        assert "not determined" in r.diagnostics.message

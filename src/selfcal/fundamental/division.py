@@ -15,7 +15,9 @@ from the normalized 8-point algorithm on the undistorted points.
 
 Degenerate configurations: those of F (a plane, no translation), and a distortion that the
 matches cannot tell from F: points only near the centre (``|q|`` small, so ``lambda |q|^2``
-is lost in the noise) or on one line through it.
+is lost in the noise) or on one line through it; near them lambda runs to its bound and is
+reported as not determined. Every fit is scored by the first-order geometric error in the
+distorted images (:func:`distorted_sampson`), where the noise is.
 
 References: A. Fitzgibbon, "Simultaneous linear estimation of multiple view geometry and lens
 distortion", CVPR 2001, sections 3-4.
@@ -34,7 +36,6 @@ from ..geometry import rotation_from_axis_angle
 from ..results import Diagnostics, ResultBase, Status
 from ..validation import as_count, as_point_pair, as_positive, as_probability, as_rng, as_vector
 from ._ransac import run_ransac
-from .errors import sampson_distances
 from .linear import enforce_rank2, solve_8pt
 
 __all__ = ["DivisionFundamentalResult", "division_fundamental_9pt",
@@ -45,6 +46,9 @@ IMAGINARY_TOL = 1e-8
 #: Plausible distortion on the scaled radius (|lambda| above this bends the image corners
 #: by more than they are far from the centre).
 MAX_LAMBDA = 2.0
+#: A fit with ``|lambda|`` this close to :data:`MAX_LAMBDA` has run to the bound: the
+#: matches do not determine it.
+BOUND_FRACTION = 0.99
 
 
 @dataclass(frozen=True)
@@ -122,6 +126,27 @@ def _qep(D1: np.ndarray, D2: np.ndarray, D3: np.ndarray) -> list[tuple[float, np
     return out
 
 
+def distorted_sampson(F: np.ndarray, lam: float, q1: np.ndarray, q2: np.ndarray
+                      ) -> np.ndarray:
+    """First-order geometric error of distorted scaled matches to ``(F, lambda)``, measured
+    where the noise is, in the distorted images: the epipolar residual of the undistorted
+    points ``(q, 1 + lambda |q|^2)`` over the norm of its gradient with respect to both
+    distorted points. At ``lambda = 0`` it is the Sampson distance. (The Sampson distance of
+    the *undistorted* points would shrink as a large ``lambda`` pulls every point to the
+    centre, and so reward a runaway ``lambda``.)"""
+    X1 = np.column_stack([q1, 1.0 + lam * np.sum(q1 * q1, axis=1)])
+    X2 = np.column_stack([q2, 1.0 + lam * np.sum(q2 * q2, axis=1)])
+    l2 = X1 @ F.T  # F x1
+    l1 = X2 @ F  # F^T x2
+    e = np.sum(X2 * l2, axis=1)
+    g1 = l1[:, :2] + (2.0 * lam * l1[:, 2])[:, None] * q1
+    g2 = l2[:, :2] + (2.0 * lam * l2[:, 2])[:, None] * q2
+    den = np.sqrt(np.sum(g1 * g1, axis=1) + np.sum(g2 * g2, axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.abs(e) / den
+    return np.where(den > 0, d, np.where(e == 0, 0.0, np.inf))
+
+
 def division_fundamental_9pt(q1: np.ndarray, q2: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """Every ``(F, lambda)`` of nine scaled correspondences (minimal solver, Fitzgibbon's
     QEP); F of the undistorted scaled points, rank 2 enforced."""
@@ -133,7 +158,7 @@ def _refit(q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, float] | None:
     """Least squares on many correspondences: the candidate ``lambda`` of the least-squares
     QEP ``D1^T (D1 + l D2 + l^2 D3) f = 0`` (Fitzgibbon's section 4), and 0, each with F by
     the 8-point algorithm on the points undistorted with it; the pair with the smallest sum
-    of squared Sampson distances wins."""
+    of squared distorted-image errors (:func:`distorted_sampson`) wins."""
     D1, D2, D3 = _rows(q1, q2)
     best, best_cost = None, np.inf
     for lam in [0.0] + [c[0] for c in _qep(D1.T @ D1, D1.T @ D2, D1.T @ D3)]:
@@ -142,7 +167,9 @@ def _refit(q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, float] | None:
         F = solve_8pt(u1, u2, "isotropic")[0]
         if not np.all(np.isfinite(F)):
             continue
-        cost = float(np.sum(sampson_distances(F, u1, u2) ** 2))
+        # F of the undistorted points u = q / (1 + lam |q|^2): the same F for the
+        # homogeneous (q, 1 + lam |q|^2)
+        cost = float(np.sum(distorted_sampson(F, lam, q1, q2) ** 2))
         if cost < best_cost:
             best, best_cost = (F, lam), cost
     return best
@@ -150,7 +177,7 @@ def _refit(q1: np.ndarray, q2: np.ndarray) -> tuple[np.ndarray, float] | None:
 
 def _polish(q1: np.ndarray, q2: np.ndarray, F: np.ndarray, lam: float
             ) -> tuple[np.ndarray, float]:
-    """Minimize the Sampson distances of the undistorted inliers over F (on the unit sphere,
+    """Minimize the distorted-image errors of the inliers over F (on the unit sphere,
     rank 2 by its SVD parameterization ``U diag(1, s, 0) V^T``) and ``lambda``: the
     algebraic QEP weights the matches unevenly and biases ``lambda`` under noise."""
     U, sv, Vt = np.linalg.svd(F)
@@ -166,12 +193,12 @@ def _polish(q1: np.ndarray, q2: np.ndarray, F: np.ndarray, lam: float
 
     def res(p: np.ndarray) -> np.ndarray:
         Fp, lp = unpack(p)
-        u1 = q1 / (1.0 + lp * np.sum(q1 * q1, axis=1))[:, None]
-        u2 = q2 / (1.0 + lp * np.sum(q2 * q2, axis=1))[:, None]
-        return sampson_distances(Fp, u1, u2)
+        return distorted_sampson(Fp, lp, q1, q2)
 
     p0 = np.concatenate([np.zeros(6), [s0, lam]])
-    sol = scipy.optimize.least_squares(res, p0, method="trf", x_scale="jac", max_nfev=200)
+    bound = np.array([np.inf] * 7 + [MAX_LAMBDA])
+    sol = scipy.optimize.least_squares(res, p0, method="trf", x_scale="jac", max_nfev=200,
+                                       bounds=(-bound, bound))
     Fp, lp = unpack(sol.x)
     if not np.all(np.isfinite(Fp)) or np.sum(res(sol.x) ** 2) > np.sum(res(p0) ** 2):
         return F, lam
@@ -196,7 +223,8 @@ def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
     centre : (cx, cy), optional
         Distortion centre (default: the image centre).
     threshold : float
-        Inlier threshold (px) on the Sampson distance of the undistorted matches.
+        Inlier threshold (px) on the first-order geometric error in the distorted images
+        (:func:`distorted_sampson`).
     confidence, max_iterations, rng
         Of the LO-RANSAC loop.
 
@@ -204,7 +232,8 @@ def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
     -------
     DivisionFundamentalResult
         F of the undistorted pixels, ``distortion`` (lambda on the scaled radius), inliers;
-        status TOO_FEW_INLIERS when no model has 9 inliers.
+        status TOO_FEW_INLIERS when no model has 9 inliers, DEGENERATE when lambda runs to
+        its bound :data:`MAX_LAMBDA` (not determined by the matches).
 
     Raises
     ------
@@ -227,10 +256,7 @@ def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
     thr = threshold / s
 
     def residuals(model: tuple[np.ndarray, float]) -> np.ndarray:
-        F, lam = model
-        u1 = q1 / (1.0 + lam * np.sum(q1 * q1, axis=1))[:, None]
-        u2 = q2 / (1.0 + lam * np.sum(q2 * q2, axis=1))[:, None]
-        return sampson_distances(F, u1, u2)
+        return distorted_sampson(*model, q1, q2)
 
     def refit(mask: np.ndarray) -> tuple[np.ndarray, float] | None:
         return _refit(q1[mask], q2[mask])
@@ -263,6 +289,13 @@ def estimate_fundamental_division(x1: np.ndarray, x2: np.ndarray,
                                          out.num_iterations, Diagnostics(
                                              message=f"{int(inl.sum())} inliers (< 9)"))
     Fq, lam = model
+    if abs(lam) >= BOUND_FRACTION * MAX_LAMBDA:
+        return DivisionFundamentalResult(
+            None, None, c, s, Status.DEGENERATE, inl, out.num_iterations, Diagnostics(
+                message=f"the distortion is not determined: lambda runs to its bound "
+                        f"({lam:.3g}, |lambda| <= {MAX_LAMBDA:g}), as it does when F and "
+                        "lambda trade off (a nearly planar scene, a small baseline, matches "
+                        "near the centre only)"))
     # back to pixels: q = T x with T = [[1/s, 0, -cx/s], [0, 1/s, -cy/s], [0, 0, 1]]
     T = np.array([[1 / s, 0, -c[0] / s], [0, 1 / s, -c[1] / s], [0, 0, 1.0]])
     F = T.T @ Fq @ T
