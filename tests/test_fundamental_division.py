@@ -15,6 +15,7 @@ from selfcal.fundamental.division import (
     undistort_division,
 )
 from selfcal.geometry import rotation_about
+from selfcal.refinement import estimate_focal_lengths
 from selfcal.simulation import general_motion
 
 SIZE = (640, 480)
@@ -139,3 +140,66 @@ def test_a_near_planar_pair_gives_a_plausible_lambda_or_says_it_is_undetermined(
     else:
         assert not r and r.status == Status.DEGENERATE
         assert "not determined" in r.diagnostics.message
+
+
+# ------------------------------------------------ two views, raw matches, with distortion
+def _radial_pair(seed: int, noise: float, k1: float = -0.2, n: int = 300):
+    """Matches of a general-motion pair through a SIMPLE_RADIAL lens (normalized radius)."""
+    from selfcal.geometry.camera import Camera
+
+    scene = general_motion(seed, num_points=n)
+    K = scene.Ks[0]
+    cam = Camera("SIMPLE_RADIAL", K[0, 0], K[0, 2], K[1, 2], (k1,))
+    g = np.random.default_rng(seed)
+    xs = [cam.project(scene.points @ scene.rotations[v].T + scene.translations[v])
+          + noise * g.normal(size=(n, 2)) for v in (0, 1)]
+    return xs[0], xs[1], K, scene.image_size
+
+
+def test_two_distorted_views_noise_free_are_exact():
+    x1, x2, K, size = _radial_pair(0, 0.0)
+    r = estimate_focal_lengths(x1, x2, K[:2, 2], image_size=size, rng=0,
+                               distortion="division")
+    assert r, r.diagnostics.message
+    d = r.diagnostics.scores["distortion"]
+    assert abs(r.f / K[0, 0] - 1) < 1e-9 and abs(d["k1"] + 0.2) < 1e-9
+    assert "k1" in r.diagnostics.message and r.method == "bundle adjustment (SIMPLE_RADIAL)"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_two_distorted_views_give_f_within_3_sigmas(seed):
+    """k1 = -0.2 at 0.5 px: with the division-model F and k1 adjusted with f, within 1.5 %
+    and 3 sigmas (the std carries the correlation of f with k1)."""
+    x1, x2, K, size = _radial_pair(seed, 0.5)
+    f = K[0, 0]
+    r = estimate_focal_lengths(x1, x2, image_size=size, rng=0, distortion="division")
+    assert r, r.diagnostics.message
+    assert abs(r.f / f - 1) < 0.015 and abs(r.f - f) < 3 * r.f_std
+    k1 = r.diagnostics.scores["distortion"]["k1"]
+    assert abs(k1 + 0.2) < 0.02
+
+
+def test_the_pinhole_model_is_confidently_wrong_on_those_views():
+    """Why the division model is needed there: the pinhole's f is more than 3 of its own
+    sigmas off on at least one of the four seeds (on 1: +11 % at 5.6 sigmas)."""
+    z = []
+    for seed in range(4):
+        x1, x2, K, size = _radial_pair(seed, 0.5)
+        pinhole = estimate_focal_lengths(x1, x2, image_size=size, rng=0)
+        if pinhole:
+            z.append(abs(pinhole.f - K[0, 0]) / pinhole.f_std)
+    assert max(z) > 3
+
+
+def test_division_needs_one_camera():
+    x1, x2, K, size = _radial_pair(0, 0.5, n=40)
+    with pytest.raises(InputError, match="shared_focal"):
+        estimate_focal_lengths(x1, x2, image_size=size, shared_focal=False,
+                               distortion="division")
+    with pytest.raises(InputError, match="image_size"):
+        estimate_focal_lengths(x1, x2, K[:2, 2], distortion="division")
+    with pytest.raises(InputError, match="principal point"):
+        estimate_focal_lengths(x1, x2, (320, 240), (300, 240), image_size=size,
+                               distortion="division")
+    with pytest.raises(InputError, match="distortion"):
+        estimate_focal_lengths(x1, x2, image_size=size, distortion="fisheye")

@@ -178,7 +178,9 @@ def test_register_views_recovers_every_pose_of_an_exact_orbit():
 def test_focal_profile_has_one_valley_at_the_optimum_of_an_orbit():
     scene = orbital_motion(10, 30.0, rng=8, num_points=150, focal=800.0, elevation_deg=25.0)
     tracks = _tracks(scene, 1.0, 8)
-    cal = refine_calibration(tracks, {"K": scene.Ks[0] * [[1.05], [1.05], [1]],
+    K0 = scene.Ks[0].copy()
+    K0[:2, :2] *= 1.05  # the focal length 5 % off, the principal point right
+    cal = refine_calibration(tracks, {"K": K0,
                                       "poses": list(zip(scene.rotations, scene.translations))},
                              model="f")
     assert cal, cal.diagnostics.message

@@ -63,7 +63,7 @@ def test_the_radial_jacobian_matches_finite_differences():
 @pytest.mark.parametrize("k1", [-0.3, -0.1, 0.1])
 def test_f_and_k1_from_ten_distorted_views(k1):
     tracks, K, poses = _distorted_tracks(k1, 0.0, 0.5, 7)
-    cal = refine_calibration(tracks, {"K": K * [[1.05], [1.05], [1]], "poses": poses},
+    cal = refine_calibration(tracks, {"K": _focal_times(K, 1.05), "poses": poses},
                              model="f+k1")
     assert cal, cal.diagnostics.message
     f = cal.K[0, 0]
@@ -73,11 +73,19 @@ def test_f_and_k1_from_ten_distorted_views(k1):
     assert abs(k1_est - k1) < 4 * cal.std["k1"]
 
 
+def _focal_times(K: np.ndarray, factor: float) -> np.ndarray:
+    """K with its focal length (only: not the principal point) multiplied by ``factor``."""
+    out = K.copy()
+    out[0, 0] *= factor
+    out[1, 1] *= factor
+    return out
+
+
 def test_noise_free_distortion_is_exact():
-    # started at the pinhole (k1 = k2 = 0) with the poses; from a focal length a few percent
-    # off, this scene's bundle adjustment stalls near the truth for the pinhole model too
+    # started at the pinhole (k1 = k2 = 0), the poses and a focal length 5 % off
     tracks, K, poses = _distorted_tracks(-0.2, 0.03, 0.0, 9, views=5, n=60)
-    cal = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1k2")
+    cal = refine_calibration(tracks, {"K": _focal_times(K, 1.05), "poses": poses},
+                             model="f+k1k2")
     assert cal.diagnostics.scores["solver"] == "sparse"  # 206 parameters: exact TRF steps
     assert cal, cal.diagnostics.message
     par = cal.diagnostics.scores["parameters"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -10,9 +11,11 @@ import numpy as np
 from ..errors import InputError
 from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
 from ..fundamental import estimate_fundamental, estimate_homography
+from ..fundamental.division import estimate_fundamental_division, undistort_division
 from ..geometry import hat
-from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center
+from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center, intrinsics
 from ..results import Diagnostics, FocalResult, FundamentalResult, Status
+from ..tracks import Tracks
 from ..twoview import Configuration, TwoViewOptions, TwoViewScores, decide_configuration
 from ..validation import (
     as_flag,
@@ -26,7 +29,13 @@ from ..validation import (
 from ._bundle import intrinsics_model
 from ._engine import Outcome, refine_two_view
 from ._init import pose_from_essential, rays
-from .calibration import MAX_ITERATIONS, MAX_RELATIVE_STD, assess, check_options
+from .calibration import (
+    MAX_ITERATIONS,
+    MAX_RELATIVE_STD,
+    assess,
+    check_options,
+    refine_calibration,
+)
 
 __all__ = ["PRIOR_FOCAL_FACTOR", "estimate_focal_lengths"]
 
@@ -154,7 +163,8 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
                            loss: str = "huber", loss_scale: float | None = None,
                            inlier_threshold: float | None = None,
                            max_relative_std: float = MAX_RELATIVE_STD,
-                           max_iterations: int = MAX_ITERATIONS) -> FocalResult:
+                           max_iterations: int = MAX_ITERATIONS,
+                           distortion: str = "none") -> FocalResult:
     """Maximum-likelihood focal length(s) of two views from raw matches, with uncertainty.
 
     The two-view entry point: robust F (:func:`selfcal.estimate_fundamental`), closed-form
@@ -203,6 +213,16 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
         As in :func:`refine_calibration`; ``inlier_threshold`` bounds the geometric error
         ``sqrt(|r1|^2 + |r2|^2)`` of a correspondence (px), by default the 99.9 % bound at
         the robustly estimated noise level.
+    distortion : {"none", "division"}
+        ``"division"`` (one camera, ``shared_focal``, ``image_size`` needed): F together with
+        Fitzgibbon's division-model parameter (:func:`selfcal.fundamental.division.
+        estimate_fundamental_division`, centred on the principal point), so that the closed
+        form sees the F of the undistorted matches; everything above then runs on the
+        matches undistorted by it, and the refinement ends with a bundle adjustment of f and
+        k1 together (SIMPLE_RADIAL, on the normalized radius) on the distorted inliers, whose
+        covariance gives ``f_std`` with the distortion's share. ``diagnostics.scores
+        ["distortion"]`` has ``lambda``, ``k1`` and ``k1_std``. When k1 and f cannot be told
+        apart from the two views the status is DEGENERATE.
 
     Returns
     -------
@@ -255,6 +275,14 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
     >>> bool(res), abs(res.f - 800) < 4 * res.f_std
     (True, True)
     """
+    choice(distortion, "distortion", ("none", "division"))
+    if distortion == "division":
+        return _with_division(x1, x2, principal_point1, principal_point2,
+                              shared_focal=shared_focal, refine=refine, rng=rng,
+                              image_size=image_size, method=method, threshold=threshold,
+                              closed_form=closed_form, loss=loss, loss_scale=loss_scale,
+                              inlier_threshold=inlier_threshold,
+                              max_relative_std=max_relative_std, max_iterations=max_iterations)
     x1, x2 = as_point_pair(x1, x2, 8)
     sizes = _image_sizes(image_size)
     pp1, pp2 = principal_point1, principal_point2
@@ -393,3 +421,79 @@ def _finish(out: Outcome, scores: dict[str, Any], init_note: str, shared: bool,
     values = ", ".join(f"{n} = {v:.2f} +- {std[n]:.2f} px" for n, v in
                        zip(out.names, out.theta))
     return _result(Status.OK, f"{what}; {values}", scores, f=f, std=s, **common)
+
+
+def _with_division(x1: Any, x2: Any, pp1: Any, pp2: Any, *, shared_focal: bool, refine: bool,
+                   rng: Any, image_size: Any, **kw: Any) -> FocalResult:
+    """:func:`estimate_focal_lengths` with ``distortion="division"``."""
+    x1, x2 = as_point_pair(x1, x2, 9)
+    sizes = _image_sizes(image_size)
+    if not as_flag(shared_focal, "shared_focal"):
+        raise InputError("distortion='division': expected shared_focal=True (one camera, one "
+                         "lens distortion)")
+    if sizes is None or sizes[0] != sizes[1]:
+        raise InputError("distortion='division': expected one image_size for both views (the "
+                         "radius scale of one camera)")
+    p1 = (image_center(sizes[0]) if pp1 is None
+          else tuple(float(v) for v in as_vector(pp1, "principal_point1", 2)))
+    p2 = p1 if pp2 is None else tuple(float(v) for v in as_vector(pp2, "principal_point2", 2))
+    if p1 != p2:
+        raise InputError("distortion='division': expected one principal point (the distortion "
+                         f"centre of one camera), got {p1} and {p2}")
+    g = as_rng(rng)
+    d = estimate_fundamental_division(x1, x2, sizes[0], centre=p1,
+                                      threshold=as_positive(kw["threshold"], "threshold"),
+                                      rng=g)
+    dsc: dict[str, Any] = {"model": "DIVISION", "lambda": d.distortion,
+                           "status": str(d.status), "message": d.diagnostics.message}
+    if not d:
+        return _result(d.status, f"F with a division-model distortion failed: "
+                       f"{d.diagnostics.message}", {"distortion": dsc}, shared=True,
+                       inliers=d.inliers, method="robust F (division model)")
+    lam = float(d.distortion)
+    x1u = undistort_division(x1, lam, d.centre, d.scale)
+    x2u = undistort_division(x2, lam, d.centre, d.scale)
+    base = estimate_focal_lengths(x1u, x2u, p1, p2, shared_focal=True, refine=refine, rng=g,
+                                  image_size=sizes, **kw)
+    sc = base.diagnostics.scores
+    sc["distortion"] = dsc
+    note = f"on the matches undistorted by the division model (lambda = {lam:.4g})"
+    if not base or not refine:
+        return dataclasses.replace(base, diagnostics=dataclasses.replace(
+            base.diagnostics, message=f"{base.diagnostics.message} ({note})"))
+    # f and k1 together on the distorted inliers: the covariance then carries their
+    # correlation, which a std at a fixed lambda would hide
+    assert base.f is not None and base.inliers is not None
+    R, t = sc["pose"]
+    k1_0 = lam * (base.f / d.scale) ** 2  # the division model to first order, r = |x - c| / f
+    inl = base.inliers
+    tracks = Tracks.from_views([x1[inl], x2[inl]])
+    cal = refine_calibration(tracks, {"K": intrinsics(base.f, p1),
+                                      "poses": [(np.eye(3), np.zeros(3)), (R, t)],
+                                      "distortion": (k1_0,)}, model="f+k1", motion="general",
+                             loss=kw["loss"], loss_scale=kw["loss_scale"],
+                             inlier_threshold=kw["inlier_threshold"],
+                             max_relative_std=kw["max_relative_std"],
+                             max_iterations=kw["max_iterations"])
+    csc = cal.diagnostics.scores
+    par, std = csc.get("parameters", {}), csc.get("std", {})
+    dsc.update(k1=par.get("k1"), k1_std=std.get("k1"), k1_start=k1_0)
+    what = (f"{note}, then f and k1 adjusted together on the {int(inl.sum())} distorted "
+            f"inliers")
+    inliers = np.zeros(len(x1), dtype=bool)
+    # a correspondence is an inlier when both its observations are (its point is estimated)
+    ok = np.asarray(csc.get("points_estimated", np.ones(int(inl.sum()), dtype=bool)), bool)
+    inliers[np.nonzero(inl)[0][ok]] = True
+    if not cal:
+        return _result(cal.status, f"{what}: {cal.diagnostics.message} (two views may not tell "
+                       "k1 from f)", sc, shared=True, inliers=inliers, F=base.F,
+                       method="bundle adjustment (SIMPLE_RADIAL)")
+    f, sd = float(par["f"]), float(std["f"])
+    sc.update(f=(f, f), std=std, rms_error=cal.rms_error, camera_model="SIMPLE_RADIAL")
+    R1, t1 = cal.poses[1]
+    Ki = np.linalg.inv(cal.K)
+    Fr = Ki.T @ (hat(t1) @ R1) @ Ki
+    return _result(Status.OK, f"{what}: f = {f:.2f} +- {sd:.2f} px, k1 = {par['k1']:.4g} +- "
+                   f"{std['k1']:.2g}, RMS {cal.rms_error:.3g} px", sc, shared=True,
+                   f=(f, f), std=(sd, sd), inliers=inliers, F=Fr / np.linalg.norm(Fr),
+                   method="bundle adjustment (SIMPLE_RADIAL)", residual=cal.rms_error)
