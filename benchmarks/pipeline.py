@@ -97,7 +97,10 @@ def _selfcal_fields(truth: float | None, res: Any, seconds: float) -> dict[str, 
     f = res.f if ok else None
     err = (f - truth) / truth if ok and truth else None
     std = res.f_std if ok else None
+    k = getattr(res, "distortion", ()) if ok else ()
     return {"status": str(res.status), "f_est": f, "f_std": std,
+            "camera_model": getattr(res, "camera_model", None) if ok else None,
+            "k1": float(k[0]) if k else None,
             "rel_error_pct": None if err is None else 100 * err,
             "error_in_std": None if err is None or not std else abs(f - truth) / std,
             "pairs_used": sum(p.used for p in res.pairs), "pairs": len(res.pairs),
@@ -187,8 +190,9 @@ def accuracy(root: Path | None, quick: bool, colmap: str) -> tuple[list[dict[str
     run("Middlebury motorcycle (rectified)", mc.images, mc.f, "DEGENERATE")
     c = datasets.load_chessboard(root)
     frames = c.images[::10] if quick else c.images[::5]
-    run(f"chessboard ({len(frames)} frames, every {10 if quick else 5}th, distorted)",
-        frames, c.focal, "refuse, or |err| <= 3 std")
+    run(f"chessboard ({len(frames)} frames, every {10 if quick else 5}th, distorted; "
+        f"k1 {c.normalized_distortion[0]:.3f})", frames, c.focal,
+        "within 5 % and 3 std, k1 within 30 %" if not quick else "refuse, or |err| <= 3 std")
     if not quick:
         s = datasets.load_sceaux(root)
         run("Sceaux castle (11, nominal K)", s.images, s.focal, "a few % (nominal)")
