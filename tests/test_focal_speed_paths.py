@@ -128,3 +128,95 @@ def test_batch_validation_reads_every_chunk(rng: np.random.Generator,
     F[199] = np.diag([1.0, 2.0, 3.0])
     with pytest.raises(selfcal.InputError, match=r"rank 3 at indices \[199\]"):
         selfcal.focal_lengths_from_fundamental(F, c["pp1"], c["pp2"])
+
+
+def _single(shared: bool, method: str, F: np.ndarray, p1: tuple, p2: tuple, **kw: object
+            ) -> selfcal.FocalResult:
+    if shared:
+        return selfcal.shared_focal_from_fundamental(F, p1, method, principal_point2=p2, **kw)
+    return selfcal.focal_lengths_from_fundamental(F, p1, p2, method, **kw)
+
+
+@pytest.mark.skipif(not fast.single_enabled(), reason="numba is not installed or cannot cache")
+@pytest.mark.parametrize("shared, method", METHODS)
+def test_one_F_compiled_equals_one_F_in_python(shared: bool, method: str,
+                                               rng: np.random.Generator,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """One F through the compiled loop (numba installed) gives the float path's result:
+    status, configuration, message, estimates, every score, residual and singular values,
+    on the hard items (far re-solves, degenerate, rank-3 F left to the float path), with
+    the default and with an explicit scale."""
+    c = _hard_batch(rng, shared, n=160)
+    for i in range(len(c["F"])):
+        args = (shared, method, c["F"][i], tuple(c["pp1"][i]), tuple(c["pp2"][i]))
+        for kw in ({}, {"scale": 500.0}):
+            monkeypatch.setenv("SELFCAL_NUMBA", "0")
+            ref = _single(*args, **kw)
+            monkeypatch.setenv("SELFCAL_NUMBA", "1")
+            got = _single(*args, **kw)
+            assert got.status == ref.status, i
+            assert got.diagnostics.configuration == ref.diagnostics.configuration, i
+            assert got.diagnostics.message == ref.diagnostics.message, i
+            assert got.method == ref.method and got.F is ref.F
+            for name in ("f", "f1", "f2"):
+                a, b = getattr(got, name), getattr(ref, name)
+                assert (a is None) == (b is None), (i, name)
+                if a is not None:
+                    assert rel(a, b) <= IDENTICAL, (i, name)
+            assert got.diagnostics.scores.keys() == ref.diagnostics.scores.keys()
+            for k, v in ref.diagnostics.scores.items():
+                np.testing.assert_allclose(got.diagnostics[k], v, rtol=IDENTICAL, atol=0,
+                                           equal_nan=True, err_msg=f"{k} of item {i}")
+            for k in ("residual", "singular_values"):
+                np.testing.assert_allclose(getattr(got.diagnostics, k),
+                                           getattr(ref.diagnostics, k), rtol=IDENTICAL,
+                                           atol=0, equal_nan=True, err_msg=f"{k} of {i}")
+
+
+@pytest.mark.parametrize("numba_on", ["0", "1"])
+def test_one_F_validation_on_both_paths(numba_on: str, rng: np.random.Generator,
+                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled kernel checks a single F's entries: the same InputError as the float
+    path for NaN, inf and rank 3, the same DEGENERATE status for F = 0."""
+    monkeypatch.setenv("SELFCAL_NUMBA", numba_on)
+    F = random_configurations(1, rng)["F"][0]
+    pp = (320.0, 240.0)
+    for bad in (np.nan, np.inf):
+        G = F.copy()
+        G[1, 2] = bad
+        for shared in (False, True):
+            with pytest.raises(selfcal.InputError, match="NaN or inf"):
+                _single(shared, "newsam", G, pp, pp)
+    for shared in (False, True):
+        with pytest.raises(selfcal.InputError, match="rank 3"):
+            _single(shared, "newsam", np.diag([1.0, 2.0, 3.0]), pp, pp)
+        with pytest.raises(selfcal.InputError, match="rank 1"):
+            _single(shared, "newsam", np.outer([1.0, 2.0, 3.0], [3.0, 1.0, 2.0]), pp, pp)
+        r = _single(shared, "newsam", np.zeros((3, 3)), pp, pp)
+        assert r.status == selfcal.Status.DEGENERATE
+        assert r.diagnostics.configuration == "pure rotation"
+
+
+def test_one_F_result_is_the_dataclass(rng: np.random.Generator) -> None:
+    """The single result (built without the dataclass __init__) is the frozen dataclass:
+    every field set, equal to the one its __init__ builds, still frozen."""
+    import dataclasses
+
+    F = random_configurations(1, rng)["F"][0]
+    for r in (selfcal.focal_lengths_from_fundamental(F, (320, 240), (320, 240)),
+              selfcal.shared_focal_from_fundamental(F, (320, 240), "sturm")):
+        names = [f.name for f in dataclasses.fields(r)]
+        assert sorted(vars(r)) == sorted(names)
+        again = dataclasses.replace(r, diagnostics=dataclasses.replace(r.diagnostics))
+        for name in names:
+            if name not in ("diagnostics", "F"):
+                assert getattr(again, name) == getattr(r, name), name
+        assert again.F is r.F
+        assert sorted(vars(r.diagnostics)) == sorted(
+            f.name for f in dataclasses.fields(r.diagnostics))
+        assert again.diagnostics.scores == r.diagnostics.scores
+        assert again.diagnostics.message == r.diagnostics.message
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            r.f1 = 1.0  # type: ignore[misc]
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            r.diagnostics.message = ""  # type: ignore[misc]

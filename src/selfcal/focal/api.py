@@ -14,6 +14,7 @@ from typing import Any
 
 from ..results import FocalResult
 from ..validation import choice
+from . import fast
 from .assembly import build_result
 from .batching import solve
 from .classify import SHARED_METHODS, TWO_FOCAL_METHODS, Request
@@ -29,6 +30,19 @@ __all__ = [
     "shared_focal_newsam",
     "shared_focal_sturm",
 ]
+
+
+_DEFAULT_REQUESTS = {(shared, method): Request(shared, method, t)
+                     for shared, methods, t in ((False, TWO_FOCAL_METHODS, DEGENERACY_THRESHOLD),
+                                                (True, SHARED_METHODS, SHARED_THRESHOLD))
+                     for method in methods}
+
+
+def _request(shared: bool, method: str, threshold: Any, default: float) -> Request:
+    """The request (built once for the default threshold: a tenth of a us per F)."""
+    if threshold is None:
+        return _DEFAULT_REQUESTS[shared, method]
+    return Request(shared, method, threshold_value(threshold, default))
 
 
 def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_point2: Any,
@@ -146,9 +160,10 @@ def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_poin
     >>> bool(r), round(r.f1, 6), round(r.f2, 6)
     (True, 700.0, 900.0)
     """
-    inputs = validate_inputs(F, principal_point1, principal_point2, scale)
+    inputs = validate_inputs(F, principal_point1, principal_point2, scale,
+                             entries=not fast.single_enabled())
     choice(method, "method", TWO_FOCAL_METHODS)
-    request = Request(False, method, threshold_value(threshold, DEGENERACY_THRESHOLD))
+    request = _request(False, method, threshold, DEGENERACY_THRESHOLD)
     return build_result(solve(inputs, request), inputs.F, request)
 
 
@@ -240,9 +255,10 @@ def shared_focal_from_fundamental(F: Any, principal_point: Any, method: str = "n
     """
     second = principal_point2
     inputs = validate_inputs(F, principal_point, principal_point if second is None else second,
-                             scale, ("principal_point", "principal_point2"))
+                             scale, ("principal_point", "principal_point2"),
+                             entries=not fast.single_enabled())
     choice(method, "method", SHARED_METHODS)
-    request = Request(True, method, threshold_value(threshold, SHARED_THRESHOLD))
+    request = _request(True, method, threshold, SHARED_THRESHOLD)
     return build_result(solve(inputs, request), inputs.F, request)
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,30 @@ _SCORES_SHARED = ("shared_score", "translation", "class_i", "class_ii", "f_squar
                   "quadratic_score", "scale")
 
 O = Outcome
+
+
+def _defaults(cls: type) -> dict[str, Any]:
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+    return out
+
+
+_FOCAL_DEFAULTS = _defaults(FocalResult)
+_DIAG_DEFAULTS = _defaults(Diagnostics)
+
+
+def _frozen(cls: type, defaults: dict[str, Any], values: dict[str, Any]) -> Any:
+    """``cls(**values)`` for a frozen dataclass without a ``__post_init__``, at a fifth of
+    the cost (its ``__init__`` sets each field through ``object.__setattr__``): the same
+    instance dict, fields without a given value at their defaults. ``values`` must hold
+    every field whose default is a factory."""
+    obj = object.__new__(cls)
+    d = obj.__dict__
+    d.update(defaults)
+    d.update(values)
+    return obj
 
 
 def _raise_rank(code: Any, batch: bool) -> None:
@@ -104,20 +129,24 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
         return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
                            method=request.method)
     code = int(v.code)
-    _raise_rank(code, False)
+    if code == RANK1:
+        _raise_rank(code, False)
     status, config, msg = OUTCOMES[code]
     if code == OK:
         msg = _summary(v, request.method, solver)
     else:
         detail = _detail(code, v, request.threshold)
         msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
-    diag = Diagnostics(message=msg, configuration=config,
-                       singular_values=np.array(v.singular_values, dtype=np.float64),
-                       residual=float(v.residual), scores=scores)
+    diag = _frozen(Diagnostics, _DIAG_DEFAULTS, {
+        "message": msg, "configuration": config,
+        "singular_values": np.array(v.singular_values, dtype=np.float64),
+        "residual": float(v.residual), "scores": scores})
     if shared:
         f = float(v.f) if code == OK else None
-        return FocalResult(f1=f, f2=f, f=f, status=status, diagnostics=diag, F=F,
-                           method=request.method)
+        return _frozen(FocalResult, _FOCAL_DEFAULTS, {
+            "f1": f, "f2": f, "f": f, "status": status, "diagnostics": diag, "F": F,
+            "method": request.method})
     ok = code == OK
-    return FocalResult(f1=float(v.f1) if ok else None, f2=float(v.f2) if ok else None,
-                       status=status, diagnostics=diag, F=F, method=request.method)
+    return _frozen(FocalResult, _FOCAL_DEFAULTS, {
+        "f1": float(v.f1) if ok else None, "f2": float(v.f2) if ok else None,
+        "status": status, "diagnostics": diag, "F": F, "method": request.method})

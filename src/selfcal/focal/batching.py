@@ -14,7 +14,13 @@ from . import fast
 from ._backend import NUMPY, SCALAR
 from .classify import OK, PENDING, Request, SharedValues, TwoFocalValues, evaluate
 from .conditioning import prepare
-from .inputs import FocalInputs, clearly_rank3_conditioned, raise_rank3, unit_chunk
+from .inputs import (
+    FocalInputs,
+    clearly_rank3_conditioned,
+    raise_rank3,
+    single_entries,
+    unit_chunk,
+)
 
 __all__ = ["CHUNK", "solve"]
 
@@ -32,8 +38,14 @@ def _estimate_scale(v: Values) -> Any:
 
 
 def _solve_single(inputs: FocalInputs, request: Request) -> Values:
-    (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
     F9 = inputs.F9
+    if F9 is None:  # the entries are the compiled kernel's to check
+        fields = fast.solve_single(inputs.F, inputs.p1, inputs.p2, inputs.scale,
+                                   inputs.auto_scale, request)
+        if fields is not None:
+            return (SharedValues if request.shared_focal else TwoFocalValues)._make(fields)
+        F9 = single_entries(inputs.F)  # invalid (InputError), or power steps or LAPACK
+    (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
     s = inputs.scale
     v = evaluate(SCALAR, prepare(SCALAR, F9, p1x, p1y, p2x, p2y, s), F9, s, request)
     if inputs.auto_scale and v.code == OK and v.far:
@@ -57,21 +69,23 @@ def _dtype(name: str, x: Any) -> Any:
 
 
 def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
-                  compiled: bool) -> Values:
+                  compiled: bool, auto_scale: bool = False) -> tuple[Values, Any]:
     """The kernel record of a batch: compiled when ``compiled``, the items it leaves (and
-    everything otherwise) on numpy."""
+    everything otherwise) on numpy; and the items whose re-solve at the estimate is still
+    to be done (``auto_scale``: all of them on numpy; the compiled loop does its own)."""
     if not compiled:
-        return _solve_numpy(F, p1, p2, s, request)
-    fields, rest = fast.solve_compiled(F, p1, p2, s, request)
+        return _solve_numpy(F, p1, p2, s, request), None
+    fields, rest, again = fast.solve_compiled(F, p1, p2, s, request, auto_scale)
     if rest.size:
+        sv = fields["scale"]
         v = _solve_numpy(F[rest], p1 if p1.ndim == 1 else p1[rest],
-                         p2 if p2.ndim == 1 else p2[rest], s if np.ndim(s) == 0 else s[rest],
+                         p2 if p2.ndim == 1 else p2[rest], s if np.ndim(s) == 0 else sv[rest],
                          request)
         for k, a in fields.items():
             a[rest] = getattr(v, k)
-    fields["scale"] = np.broadcast_to(np.asarray(s, dtype=np.float64), (F.shape[0],)).copy()
+        again = np.union1d(again, rest)
     kind = SharedValues if request.shared_focal else TwoFocalValues
-    return kind(**fields)
+    return kind(**fields), again
 
 
 def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
@@ -118,14 +132,17 @@ def solve(inputs: FocalInputs, request: Request) -> Values:
         return _solve_single(inputs, request)
     F, p1, p2 = inputs.F, inputs.p1, inputs.p2
     compiled = fast.enabled(F.shape[0])  # the re-solve below too, whatever its size
-    v = _solve_chunks(F, p1, p2, inputs.scale, request, compiled)
+    v, pending = _solve_chunks(F, p1, p2, inputs.scale, request, compiled, inputs.auto_scale)
     if inputs.auto_scale:
-        far = np.flatnonzero(v.far & (v.code == OK))
+        if pending is None:
+            far = np.flatnonzero(v.far & (v.code == OK))
+        else:  # the compiled loop re-solved all but these
+            far = pending[v.far[pending] & (v.code[pending] == OK)]
         if far.size:
             sub = type(v)(*(x[far] if isinstance(x, np.ndarray) else x for x in v))
-            again = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
-                                  p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
-                                  request, compiled)
+            again, _ = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
+                                     p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
+                                     request, compiled)
             good = again.code == OK
             keep = far[good]
             for k, x in v._asdict().items():

@@ -15,7 +15,7 @@ from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, requi
 from ._svd import Decomposition
 
 __all__ = ["FocalInputs", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
-           "threshold_value", "unit_chunk", "validate_inputs"]
+           "single_entries", "threshold_value", "unit_chunk", "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
 _FLOAT64 = np.dtype(np.float64)
@@ -26,7 +26,8 @@ class FocalInputs(NamedTuple):
 
     ``F`` the float64 array as given (``(3, 3)`` or ``(N, 3, 3)``; a batch is validated and
     unit-scaled chunk by chunk in :mod:`selfcal.focal.batching`); ``F9`` for a single F its
-    nine entries divided by the largest magnitude (checked finite and not clearly rank 3);
+    nine entries divided by the largest magnitude (checked finite and not clearly rank 3;
+    None when they are left to the compiled kernel);
     ``p1``, ``p2`` the principal points (``(x, y)`` floats for a single F, else arrays of
     shape (2,) or (N, 2)); ``scale`` in pixels; ``auto_scale`` when it was the default.
     """
@@ -163,16 +164,24 @@ def _explicit_scale(scale: object, n: int | None) -> Any:
     return float(a) if a.shape == () else a
 
 
+def single_entries(F: np.ndarray) -> list[float]:
+    """The nine entries of one F divided by the largest magnitude, checked finite and not
+    clearly rank 3 (InputError otherwise)."""
+    return _single_F(F)
+
+
 def validate_inputs(F: object, principal_point1: object, principal_point2: object,
                     scale: object, names: tuple[str, str] = ("principal_point1",
-                                                             "principal_point2")
-                    ) -> FocalInputs:
+                                                             "principal_point2"),
+                    entries: bool = True) -> FocalInputs:
     """Check F's shape, the principal points and the scale; for a single F also its
-    entries (a batch's entries are checked by chunk, :func:`unit_chunk`)."""
+    entries unless ``entries`` is False (the compiled kernel checks them, and
+    :func:`single_entries` where it does not decide), a batch's by chunk
+    (:func:`unit_chunk`)."""
     # a float64 array needs no conversion (as_float_array costs ~1 us, a third of one F's)
     Fa = F if type(F) is np.ndarray and F.dtype is _FLOAT64 else as_float_array(F, "F")
     if Fa.shape == (3, 3):
-        F9 = _single_F(Fa)
+        F9 = _single_F(Fa) if entries else None
         p1 = _point_floats(principal_point1, names[0])
         p2 = _point_floats(principal_point2, names[1])
         if scale is None:
