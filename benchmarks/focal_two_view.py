@@ -22,8 +22,10 @@ Tables:
 * ``mu_roots``: how often the roots of (39) satisfy mu1 < -1 < mu2 (the paper's observation).
 * ``throughput``: solves per CPU second, side by side with PoseLib's per-call rate measured
   in the same run (``x_poselib``): batched (one call on N = 1e5 and 1e6 matrices, end to end
-  with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled; and
-  one F per call (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
+  with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled
+  (``first_call_s``: the first call of the process, a load from numba's on-disk cache when
+  it holds the loop, else its compilation); and one F per call on Python floats and, with
+  numba, compiled (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
   core. Best of 5 runs (one F per call: of 3). PoseLib is timed before every group of rows
   and every ratio uses its best rate of the whole run (on a shared machine a slow PoseLib
   measurement would otherwise inflate the ratios of its group).
@@ -279,8 +281,8 @@ def _each(call: Any, Fc: list[np.ndarray]) -> list[Any]:
 def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) -> list[dict]:
     """Side by side in one run: PoseLib's per-call rate (measured again before every group
     of rows; the ratios use its best), ours batched on numpy (``SELFCAL_NUMBA=0``) and
-    compiled (numba, when installed; compilation excluded, it is timed once in
-    ``compile_s``), and ours one F per call."""
+    compiled (numba, when installed; the first call of the process excluded, it is timed
+    once in ``first_call_s``), and ours one F per call, on floats and compiled."""
     F, _, _ = random_F(max(sizes), rng)
     Fc = list(F[:n_call])
     rows = []
@@ -306,17 +308,22 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) ->
                 if fast.enabled(n):
                     t0 = time.perf_counter()
                     call(G[:fast.MIN_BATCH])
-                    compile_s = time.perf_counter() - t0
+                    first_call_s = time.perf_counter() - t0
                     row("batch numba", label, n, _best_rate(partial(call, G), n),
-                        compile_s=round(compile_s, 2))
+                        first_call_s=round(first_call_s, 2))
+        measure_poselib()
+        for label, call in BATCH_CALLS.items():
+            os.environ["SELFCAL_NUMBA"] = "0"
+            row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 3))
+            os.environ["SELFCAL_NUMBA"] = "1"
+            if fast.single_enabled():
+                row("per call numba", label, n_call,
+                    _best_rate(partial(_each, call, Fc), n_call, 3))
     finally:
         if previous is None:
             os.environ.pop("SELFCAL_NUMBA", None)
         else:
             os.environ["SELFCAL_NUMBA"] = previous
-    measure_poselib()
-    for label, call in BATCH_CALLS.items():
-        row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 3))
     if poselib is not None:
         row("per call", "poselib-iterative", n_call,
             _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call, 3))

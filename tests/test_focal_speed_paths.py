@@ -5,11 +5,15 @@ classify in the loop), on generic, degenerate and badly scaled F, to 1e-12."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import selfcal
-from selfcal.focal import batching, fast
+from selfcal.focal import DEGENERACY_THRESHOLD, SHARED_THRESHOLD, batching, fast
+from selfcal.focal.classify import Request
+from selfcal.focal.inputs import validate_inputs
 from selfcal.geometry import hat, intrinsics
 from selfcal.simulation import verging_stereo_head
 from test_focal import random_configurations, rel
@@ -220,3 +224,69 @@ def test_one_F_result_is_the_dataclass(rng: np.random.Generator) -> None:
             r.f1 = 1.0  # type: ignore[misc]
         with pytest.raises(dataclasses.FrozenInstanceError):
             r.diagnostics.message = ""  # type: ignore[misc]
+
+
+def _compare_batches(got: selfcal.FocalResult, ref: selfcal.FocalResult) -> None:
+    assert np.array_equal(got.status, ref.status)
+    assert np.array_equal(got.diagnostics.configuration, ref.diagnostics.configuration)
+    for name in ("f", "f1", "f2"):
+        a, b = getattr(got, name), getattr(ref, name)
+        if a is not None:
+            assert np.array_equal(np.isnan(a), np.isnan(b))
+            assert np.all(rel(a[~np.isnan(a)], b[~np.isnan(b)]) <= IDENTICAL)
+    for k, v in ref.diagnostics.scores.items():
+        np.testing.assert_allclose(got.diagnostics[k], v, rtol=IDENTICAL, atol=0,
+                                   equal_nan=True, err_msg=k)
+    np.testing.assert_allclose(got.diagnostics.residual, ref.diagnostics.residual,
+                               rtol=IDENTICAL, atol=0, equal_nan=True)
+
+
+@pytest.mark.skipif(not fast.available(), reason="numba is not installed")
+@pytest.mark.parametrize("shared, method", METHODS)
+def test_compiled_far_resolve_left_to_numpy(shared: bool, method: str,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """Noisy rank-3 F with principal points near the pixel origin: some are solved in the
+    loop but their re-solve at the estimate needs power steps or LAPACK (left to numpy),
+    others go to numpy whole; the batch equals the numpy path's."""
+    rng = np.random.default_rng(5)
+    c = _hard_batch(rng, shared, n=2000)
+    F = c["F"]
+    top = np.abs(F[100:400]).max(axis=(1, 2), keepdims=True)
+    F[100:400] += top * 10.0 ** rng.uniform(-10, -7, (300, 1, 1)) * rng.normal(size=(300, 3, 3))
+    c["pp1"][100:400] = rng.uniform(-2.0, 2.0, (300, 2))
+    c["pp2"][100:400] = c["pp1"][100:400] if shared else rng.uniform(-2.0, 2.0, (300, 2))
+    request = Request(shared, method, SHARED_THRESHOLD if shared else DEGENERACY_THRESHOLD)
+    inputs = validate_inputs(F, c["pp1"], c["pp2"], None)
+    _, rest, again = fast.solve_compiled(F, inputs.p1, inputs.p2, inputs.scale, request, True)
+    assert rest.size and again.size  # both hand-overs happen
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    ref = _call(shared, method, F, c["pp1"], c["pp2"])
+    monkeypatch.setenv("SELFCAL_NUMBA", "1")
+    monkeypatch.setattr(fast, "MIN_BATCH", 1)
+    _compare_batches(_call(shared, method, F, c["pp1"], c["pp2"]), ref)
+
+
+@pytest.mark.skipif(not fast.single_enabled(), reason="numba is not installed or cannot cache")
+def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """numba watches only the file that defines a loop; the digest of every kernel module
+    beside the cache flushes it when one of them differs from the one it was built from."""
+    from selfcal.focal import _loops
+
+    flushed = []
+    for d in (*_loops.LOOPS.values(), _loops._degenerate_code, _loops._singular_values):
+        monkeypatch.setattr(d._cache, "flush", lambda d=d: flushed.append(d))
+    stamps = {Path(d._cache.cache_path) / "selfcal_focal_loops.digest"
+              for d in _loops.LOOPS.values()}
+    digests = {p: p.read_text() for p in stamps}
+    _loops._check_stamp()
+    assert flushed == []  # up to date: nothing flushed
+    try:
+        for p in stamps:
+            p.write_text("another version of the kernels")
+        _loops._check_stamp()
+        assert len(flushed) == 6
+        assert all(p.read_text() == digests[p] for p in stamps)
+    finally:
+        for p, text in digests.items():
+            p.write_text(text)
