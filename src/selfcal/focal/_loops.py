@@ -34,7 +34,7 @@ from . import _backend, _svd, bougnoux, classify, conditioning, inputs, newsam, 
 from ._backend import Backend
 from .classify import NEWSAM_SCORES, OK, STURM_SCORES, SharedValues, TwoFocalValues
 
-__all__ = ["BLOCK", "CACHED", "LOOPS", "SHARED_ROWS", "TWO_ROWS"]
+__all__ = ["BLOCK", "CACHED", "LOOPS", "ONE", "SHARED_ROWS", "TWO_ROWS"]
 
 #: Items per block: the block buffers (14 input and up to 17 output rows) stay in the L1
 #: cache; not a power of two, so that the rows do not alias in it.
@@ -402,8 +402,134 @@ def shared_sturm(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool,
         _scatter_far(ib2, ob2, _SHARED, gidx, k, S, out, code, far, flag, sv)
 
 
+@_cached(error_model="numpy")
+def one_two_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
+                   threshold: float, auto: bool) -> Any:
+    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
+    output column)``, status as in the loops (100: the re-solve needs the numpy path),
+    then the singular values."""
+    ib = np.empty(14 * BLOCK)
+    ob = np.empty(_TWO_OB)
+    for k in range(9):
+        ib[k * BLOCK] = F[k // 3, k % 3]
+    ib[9 * BLOCK], ib[10 * BLOCK], ib[11 * BLOCK], ib[12 * BLOCK] = p1x, p1y, p2x, p2y
+    ib[13 * BLOCK] = s
+    a = 0
+    for attempt in range(2):  # the first solve, then the one at the estimate (column 1)
+        _two_block(ib[attempt:], ob[attempt:], 1, True, threshold)
+        if attempt == 1:
+            if ob[1] != 0.0:
+                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+            if ob[BLOCK + 1] == OK:
+                a = 1
+            break
+        if not (auto and ob[0] == 0.0 and ob[BLOCK] == OK and ob[_TWO * BLOCK] != 0.0):
+            break
+        for q in range(13):
+            ib[q * BLOCK + 1] = ib[q * BLOCK]
+        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if True
+                              else ob[2 * BLOCK])
+    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
+    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+
+
+@_cached(error_model="numpy")
+def one_two_bougnoux(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
+                     threshold: float, auto: bool) -> Any:
+    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
+    output column)``, status as in the loops (100: the re-solve needs the numpy path),
+    then the singular values."""
+    ib = np.empty(14 * BLOCK)
+    ob = np.empty(_TWO_OB)
+    for k in range(9):
+        ib[k * BLOCK] = F[k // 3, k % 3]
+    ib[9 * BLOCK], ib[10 * BLOCK], ib[11 * BLOCK], ib[12 * BLOCK] = p1x, p1y, p2x, p2y
+    ib[13 * BLOCK] = s
+    a = 0
+    for attempt in range(2):  # the first solve, then the one at the estimate (column 1)
+        _two_block(ib[attempt:], ob[attempt:], 1, False, threshold)
+        if attempt == 1:
+            if ob[1] != 0.0:
+                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+            if ob[BLOCK + 1] == OK:
+                a = 1
+            break
+        if not (auto and ob[0] == 0.0 and ob[BLOCK] == OK and ob[_TWO * BLOCK] != 0.0):
+            break
+        for q in range(13):
+            ib[q * BLOCK + 1] = ib[q * BLOCK]
+        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if True
+                              else ob[2 * BLOCK])
+    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
+    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+
+
+@_cached(error_model="numpy")
+def one_shared_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
+                      threshold: float, auto: bool) -> Any:
+    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
+    output column)``, status as in the loops (100: the re-solve needs the numpy path),
+    then the singular values."""
+    ib = np.empty(14 * BLOCK)
+    ob = np.empty(_NEWSAM_OB)
+    for k in range(9):
+        ib[k * BLOCK] = F[k // 3, k % 3]
+    ib[9 * BLOCK], ib[10 * BLOCK], ib[11 * BLOCK], ib[12 * BLOCK] = p1x, p1y, p2x, p2y
+    ib[13 * BLOCK] = s
+    a = 0
+    for attempt in range(2):  # the first solve, then the one at the estimate (column 1)
+        _newsam_block(ib[attempt:], ob[attempt:], 1, threshold)
+        if attempt == 1:
+            if ob[1] != 0.0:
+                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+            if ob[BLOCK + 1] == OK:
+                a = 1
+            break
+        if not (auto and ob[0] == 0.0 and ob[BLOCK] == OK and ob[_SHARED * BLOCK] != 0.0):
+            break
+        for q in range(13):
+            ib[q * BLOCK + 1] = ib[q * BLOCK]
+        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if False
+                              else ob[2 * BLOCK])
+    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
+    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+
+
+@_cached(error_model="numpy")
+def one_shared_sturm(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
+                     threshold: float, auto: bool) -> Any:
+    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
+    output column)``, status as in the loops (100: the re-solve needs the numpy path),
+    then the singular values."""
+    ib = np.empty(14 * BLOCK)
+    ob = np.empty(_STURM_OB)
+    for k in range(9):
+        ib[k * BLOCK] = F[k // 3, k % 3]
+    ib[9 * BLOCK], ib[10 * BLOCK], ib[11 * BLOCK], ib[12 * BLOCK] = p1x, p1y, p2x, p2y
+    ib[13 * BLOCK] = s
+    a = 0
+    for attempt in range(2):  # the first solve, then the one at the estimate (column 1)
+        _sturm_block(ib[attempt:], ob[attempt:], 1, threshold)
+        if attempt == 1:
+            if ob[1] != 0.0:
+                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+            if ob[BLOCK + 1] == OK:
+                a = 1
+            break
+        if not (auto and ob[0] == 0.0 and ob[BLOCK] == OK and ob[_SHARED * BLOCK] != 0.0):
+            break
+        for q in range(13):
+            ib[q * BLOCK + 1] = ib[q * BLOCK]
+        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if False
+                              else ob[2 * BLOCK])
+    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
+    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+
+
 LOOPS = {"two_newsam": two_newsam, "two_bougnoux": two_bougnoux, "newsam": shared_newsam,
          "sturm": shared_sturm}
+ONE = {"two_newsam": one_two_newsam, "two_bougnoux": one_two_bougnoux,
+       "newsam": one_shared_newsam, "sturm": one_shared_sturm}
 
 #: The modules whose code the loops inline (numba's cache only watches this file).
 _SOURCES = (_backend, _svd, bougnoux, classify, conditioning, inputs, newsam, sturm)
@@ -418,7 +544,7 @@ def _check_stamp() -> None:
         h.update(Path(mod.__file__).read_bytes())  # type: ignore[arg-type]
     h.update(Path(__file__).read_bytes())
     digest = h.hexdigest()
-    dispatchers = (*LOOPS.values(), _degenerate_code, _singular_values)
+    dispatchers = (*LOOPS.values(), *ONE.values(), _degenerate_code, _singular_values)
     if not CACHED:
         return
     try:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import functools
 import os
-import threading
 from typing import Any
 
 import numpy as np
@@ -137,41 +136,24 @@ def _rows(p: np.ndarray) -> np.ndarray:
 
 
 _NO_SV = np.empty((3, 0))
-_local = threading.local()  # one F's buffers, per thread
-
-
-def _buffers(request: Request) -> tuple:
-    key = request.method + ("s" if request.shared_focal else "")
-    b = getattr(_local, key, None)
-    if b is None:
-        names, name = _names(request)
-        newsam39 = request.shared_focal and request.method == "newsam"
-        b = (_module().LOOPS[name], np.empty((1, 2)), np.empty((1, 2)), np.empty(1),
-             np.empty((len(names), 1)), np.empty(1, dtype=np.int8), np.empty(1, dtype=bool),
-             np.empty(1 if newsam39 else 0, dtype=bool), np.empty((3, 1)))
-        setattr(_local, key, b)
-    return b
 
 
 def solve_single(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float], s: float,
                  auto_scale: bool, request: Request) -> tuple | None:
-    """One F through the compiled loop of its method (the batch's machine code): the
-    kernel record's fields as floats in the order of :class:`TwoFocalValues` or
+    """One F through the compiled block code of its method (the batch loop's, for one
+    item): the kernel record's fields in the order of :class:`TwoFocalValues` or
     :class:`SharedValues`, or None where the Python path must decide (an invalid F, which
     it rejects with its message, or one that needs power steps or LAPACK)."""
-    loop, P1, P2, S, out, code, far, flag, sv = _buffers(request)
-    P1[0, 0], P1[0, 1] = p1
-    P2[0, 0], P2[0, 1] = p2
-    S[0] = s
-    loop(F.reshape(1, 9), P1, P2, S, request.threshold, auto_scale, out, code, far, flag, sv)
-    c = int(code[0])
-    if c < 0 or c == 100:
+    key = _names(request)[1]
+    st, scale, column, sv = _module().ONE[key](F, p1[0], p1[1], p2[0], p2[1], s,
+                                               request.threshold, auto_scale)
+    if st != 0.0:
         return None
-    vals = out.ravel().tolist()
-    head = (c, *vals[:_SHARED if request.shared_focal else _TWO], bool(far[0]), float(S[0]),
-            tuple(sv.ravel().tolist()))
+    v = column.tolist()  # status, code, the float values, far, the method's scores
     if not request.shared_focal:
-        return head
-    if flag.size:
-        return (*head, *vals[_SHARED:], bool(flag[0]), None, None)
-    return (*head, None, None, None, None, None, None, None, *vals[_SHARED:])
+        return (int(v[1]), *v[2:2 + _TWO], v[2 + _TWO] != 0.0, scale, sv)
+    head = (int(v[1]), *v[2:2 + _SHARED], v[2 + _SHARED] != 0.0, scale, sv)
+    extra = v[3 + _SHARED:]
+    if request.method == "newsam":
+        return (*head, *extra[:-1], extra[-1] != 0.0, None, None)
+    return (*head, None, None, None, None, None, None, None, *extra)
