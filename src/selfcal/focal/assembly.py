@@ -10,7 +10,15 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Diagnostics, FocalResult
-from .classify import OK, RANK1, Request, SharedValues, TwoFocalValues
+from .classify import (
+    NEWSAM_SCORES,
+    OK,
+    RANK1,
+    STURM_SCORES,
+    Request,
+    SharedValues,
+    TwoFocalValues,
+)
 from .outcomes import CONFIGURATION, MESSAGE, OUTCOMES, STATUS, Outcome
 
 __all__ = ["build_result"]
@@ -20,6 +28,9 @@ _SCORES_TWO = ("class_i", "class_ii", "factor_28", "factor_29", "det_C", "f1_squ
 _SCORES_SHARED = ("shared_score", "translation", "class_i", "class_ii", "f_squared", "mu",
                   "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear", "linear_score",
                   "quadratic_score", "scale")
+# each method's scores, in that order
+_SCORES_NEWSAM = tuple(k for k in _SCORES_SHARED if k not in STURM_SCORES)
+_SCORES_STURM = tuple(k for k in _SCORES_SHARED if k not in NEWSAM_SCORES)
 
 O = Outcome
 
@@ -96,8 +107,11 @@ def _scores(v: TwoFocalValues | SharedValues, keys: tuple[str, ...], threshold: 
         scores = {"class_i": v.class_i, "class_ii": v.class_ii, "factor_28": v.factor_28,
                   "factor_29": v.factor_29, "det_C": v.det_C, "f1_squared": v.f1_squared,
                   "f2_squared": v.f2_squared, "scale": v.scale}
-    else:
-        scores = {k: x for k, x in zip(keys, map(v.__getattribute__, keys)) if x is not None}
+    else:  # the other method's scores are None
+        get = v.__getattribute__
+        scores = {k: get(k) for k in keys}
+        if any(x is None for x in scores.values()):
+            scores = {k: x for k, x in scores.items() if x is not None}
     scores["threshold"] = threshold
     return scores
 
@@ -108,7 +122,8 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
 
     Raises InputError for a rank-1 F (no camera pair produces one)."""
     shared = isinstance(v, SharedValues)
-    scores = _scores(v, _SCORES_SHARED if shared else _SCORES_TWO, request.threshold)
+    scores = _scores(v, (_SCORES_NEWSAM if request.method == "newsam" else _SCORES_STURM)
+                     if shared else _SCORES_TWO, request.threshold)
     if F.ndim == 3:
         code = v.code
         _raise_rank(code, True)

@@ -83,6 +83,10 @@ def _module() -> Any:
     return _loops
 
 
+_KEYS = {(False, "newsam"): "two_newsam", (False, "bougnoux"): "two_bougnoux",
+         (True, "newsam"): "newsam", (True, "sturm"): "sturm"}
+
+
 def _names(request: Request) -> tuple[tuple[str, ...], str]:
     if request.shared_focal:
         extra = NEWSAM_SCORES if request.method == "newsam" else STURM_SCORES
@@ -144,9 +148,9 @@ def solve_single(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float]
     item): the kernel record's fields in the order of :class:`TwoFocalValues` or
     :class:`SharedValues`, or None where the Python path must decide (an invalid F, which
     it rejects with its message, or one that needs power steps or LAPACK)."""
-    key = _names(request)[1]
-    st, scale, column, sv = _module().ONE[key](F, p1[0], p1[1], p2[0], p2[1], s,
-                                               request.threshold, auto_scale)
+    kernel = _module().ONE[_KEYS[request.shared_focal, request.method]]
+    st, scale, column, sv = kernel(F, p1[0], p1[1], p2[0], p2[1], s, request.threshold,
+                                   auto_scale)
     if st != 0.0:
         return None
     v = column.tolist()  # status, code, the float values, far, the method's scores
