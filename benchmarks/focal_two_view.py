@@ -26,7 +26,7 @@ Tables:
   (``first_call_s``: the first call of the process, a load from numba's on-disk cache when
   it holds the loop, else its compilation); and one F per call on Python floats and, with
   numba, compiled (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
-  core. Best of 5 runs (one F per call: of 3). PoseLib is timed before every group of rows
+  core. Best of 5 runs. PoseLib is timed before every group of rows
   and every ratio uses its best rate of the whole run (on a shared machine a slow PoseLib
   measurement would otherwise inflate the ratios of its group).
 """
@@ -314,11 +314,11 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) ->
         measure_poselib()
         for label, call in BATCH_CALLS.items():
             os.environ["SELFCAL_NUMBA"] = "0"
-            row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call, 3))
+            row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call))
             os.environ["SELFCAL_NUMBA"] = "1"
             if fast.single_enabled():
                 row("per call numba", label, n_call,
-                    _best_rate(partial(_each, call, Fc), n_call, 3))
+                    _best_rate(partial(_each, call, Fc), n_call))
     finally:
         if previous is None:
             os.environ.pop("SELFCAL_NUMBA", None)
@@ -326,7 +326,7 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) ->
             os.environ["SELFCAL_NUMBA"] = previous
     if poselib is not None:
         row("per call", "poselib-iterative", n_call,
-            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call, 3))
+            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call))
         best = max(refs)
         rows.insert(0, {"path": "per call", "method": "poselib", "n": n_call,
                         "M_solves_per_cpu_s": best / 1e6, "us_per_solve": 1e6 / best,
