@@ -3,13 +3,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..results import Diagnostics, FocalResult
-from .classify import OK, RANK1, Request, SharedValues, TwoFocalValues
+from .classify import (
+    NEWSAM_SCORES,
+    OK,
+    RANK1,
+    STURM_SCORES,
+    Request,
+    SharedValues,
+    TwoFocalValues,
+)
 from .outcomes import CONFIGURATION, MESSAGE, OUTCOMES, STATUS, Outcome
 
 __all__ = ["build_result"]
@@ -19,8 +28,35 @@ _SCORES_TWO = ("class_i", "class_ii", "factor_28", "factor_29", "det_C", "f1_squ
 _SCORES_SHARED = ("shared_score", "translation", "class_i", "class_ii", "f_squared", "mu",
                   "mu_lo", "mu_hi", "quad_a", "quad_b", "quad_c", "linear", "linear_score",
                   "quadratic_score", "scale")
+# each method's scores, in that order
+_SCORES_NEWSAM = tuple(k for k in _SCORES_SHARED if k not in STURM_SCORES)
+_SCORES_STURM = tuple(k for k in _SCORES_SHARED if k not in NEWSAM_SCORES)
 
 O = Outcome
+
+
+def _defaults(cls: type) -> dict[str, Any]:
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+    return out
+
+
+_FOCAL_DEFAULTS = _defaults(FocalResult)
+_DIAG_DEFAULTS = _defaults(Diagnostics)
+
+
+def _frozen(cls: type, defaults: dict[str, Any], values: dict[str, Any]) -> Any:
+    """``cls(**values)`` for a frozen dataclass without a ``__post_init__``, at a fifth of
+    the cost (its ``__init__`` sets each field through ``object.__setattr__``): the same
+    instance dict, fields without a given value at their defaults. ``values`` must hold
+    every field whose default is a factory."""
+    obj = object.__new__(cls)
+    d = obj.__dict__
+    d.update(defaults)
+    d.update(values)
+    return obj
 
 
 def _raise_rank(code: Any, batch: bool) -> None:
@@ -71,8 +107,11 @@ def _scores(v: TwoFocalValues | SharedValues, keys: tuple[str, ...], threshold: 
         scores = {"class_i": v.class_i, "class_ii": v.class_ii, "factor_28": v.factor_28,
                   "factor_29": v.factor_29, "det_C": v.det_C, "f1_squared": v.f1_squared,
                   "f2_squared": v.f2_squared, "scale": v.scale}
-    else:
-        scores = {k: x for k, x in zip(keys, map(v.__getattribute__, keys)) if x is not None}
+    else:  # the other method's scores are None
+        get = v.__getattribute__
+        scores = {k: get(k) for k in keys}
+        if any(x is None for x in scores.values()):
+            scores = {k: x for k, x in scores.items() if x is not None}
     scores["threshold"] = threshold
     return scores
 
@@ -83,7 +122,8 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
 
     Raises InputError for a rank-1 F (no camera pair produces one)."""
     shared = isinstance(v, SharedValues)
-    scores = _scores(v, _SCORES_SHARED if shared else _SCORES_TWO, request.threshold)
+    scores = _scores(v, (_SCORES_NEWSAM if request.method == "newsam" else _SCORES_STURM)
+                     if shared else _SCORES_TWO, request.threshold)
     if F.ndim == 3:
         code = v.code
         _raise_rank(code, True)
@@ -104,20 +144,24 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
         return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
                            method=request.method)
     code = int(v.code)
-    _raise_rank(code, False)
+    if code == RANK1:
+        _raise_rank(code, False)
     status, config, msg = OUTCOMES[code]
     if code == OK:
         msg = _summary(v, request.method, solver)
     else:
         detail = _detail(code, v, request.threshold)
         msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
-    diag = Diagnostics(message=msg, configuration=config,
-                       singular_values=np.array(v.singular_values, dtype=np.float64),
-                       residual=float(v.residual), scores=scores)
+    diag = _frozen(Diagnostics, _DIAG_DEFAULTS, {
+        "message": msg, "configuration": config,
+        "singular_values": np.array(v.singular_values, dtype=np.float64),
+        "residual": float(v.residual), "scores": scores})
     if shared:
         f = float(v.f) if code == OK else None
-        return FocalResult(f1=f, f2=f, f=f, status=status, diagnostics=diag, F=F,
-                           method=request.method)
+        return _frozen(FocalResult, _FOCAL_DEFAULTS, {
+            "f1": f, "f2": f, "f": f, "status": status, "diagnostics": diag, "F": F,
+            "method": request.method})
     ok = code == OK
-    return FocalResult(f1=float(v.f1) if ok else None, f2=float(v.f2) if ok else None,
-                       status=status, diagnostics=diag, F=F, method=request.method)
+    return _frozen(FocalResult, _FOCAL_DEFAULTS, {
+        "f1": float(v.f1) if ok else None, "f2": float(v.f2) if ok else None,
+        "status": status, "diagnostics": diag, "F": F, "method": request.method})
