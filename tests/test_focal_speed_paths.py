@@ -141,7 +141,7 @@ def _single(shared: bool, method: str, F: np.ndarray, p1: tuple, p2: tuple, **kw
     return selfcal.focal_lengths_from_fundamental(F, p1, p2, method, **kw)
 
 
-@pytest.mark.skipif(not fast.single_enabled(), reason="numba is not installed or cannot cache")
+@pytest.mark.skipif(not fast.single_available(), reason="numba is not installed or cannot cache")
 @pytest.mark.parametrize("shared, method", METHODS)
 def test_one_F_compiled_equals_one_F_in_python(shared: bool, method: str,
                                                rng: np.random.Generator,
@@ -266,7 +266,7 @@ def test_compiled_far_resolve_left_to_numpy(shared: bool, method: str,
     _compare_batches(_call(shared, method, F, c["pp1"], c["pp2"]), ref)
 
 
-@pytest.mark.skipif(not fast.single_enabled(), reason="numba is not installed or cannot cache")
+@pytest.mark.skipif(not fast.single_available(), reason="numba is not installed or cannot cache")
 def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     """numba watches only the file that defines a loop; the digest of every kernel module
@@ -290,3 +290,14 @@ def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
     finally:
         for p, text in digests.items():
             p.write_text(text)
+
+
+def test_one_F_runs_compiled_only_on_request(monkeypatch: pytest.MonkeyPatch) -> None:
+    """By default (and with SELFCAL_NUMBA=0) one F stays on Python floats; SELFCAL_NUMBA=1
+    asks for the compiled kernel where numba can cache it."""
+    monkeypatch.delenv("SELFCAL_NUMBA", raising=False)
+    assert not fast.single_enabled()
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    assert not fast.single_enabled()
+    monkeypatch.setenv("SELFCAL_NUMBA", "1")
+    assert fast.single_enabled() == fast.single_available()

@@ -554,7 +554,8 @@ def test_a_diverging_start_is_a_status_not_a_crash():
     """Regression: a poor linear start (fx = 42 or 65 against 250) made the Schur complement
     overflow and numpy's eigh raise; now it is a falsy result with a reason. Where the
     divergence ends depends on rounding (the shared 8-point and geometry primitives moved
-    it): the singular normal equations (DEGENERATE, "diverged") or a focal length through
+    it, and so do BLAS threads): the singular normal equations (DEGENERATE, "diverged"), a
+    covariance that no longer pins f (DEGENERATE, "degenerate") or a focal length through
     zero (NOT_CONVERGED, "non-positive"); either way a status, never a crash or an OK."""
     from selfcal.reproduce._runner import trial_rng
 
@@ -570,8 +571,8 @@ def test_a_diverging_start_is_a_status_not_a_crash():
         cal = selfcal.refine_calibration(list(trial.observations), K0, model="full")
         if noise == 8.0:
             assert not cal and cal.status in (Status.DEGENERATE, Status.NOT_CONVERGED)
-            assert ("diverged" in cal.diagnostics.message
-                    or "non-positive" in cal.diagnostics.message)
+            assert any(w in cal.diagnostics.message
+                       for w in ("diverged", "non-positive", "degenerate"))
         elif cal:  # the 4 px start now converges: then to the truth
             assert abs(cal.K[0, 0] / trial.K[0, 0] - 1) < 0.05
 

@@ -5,7 +5,8 @@ spends more time waking its pool than computing on those, and several selfcal pr
 one machine then oversubscribe the cores: four concurrent reproductions on two cores ran 28x
 slower than one with the default OpenBLAS pool, against 2x with one thread each.
 :func:`limit_threads` caps the BLAS/OpenMP pools for the duration of a call and restores the
-caller's settings afterwards; it does nothing when threadpoolctl is not installed.
+caller's settings afterwards (threadpoolctl, a dependency; without it, in an environment
+that dropped it, this is a no-op).
 """
 
 from __future__ import annotations

@@ -13,8 +13,9 @@ int8, the flags as bool, the scale used). numba keeps their machine code in its 
 cache, so the compilation (about a minute per method) is paid once per machine and kernel
 version, not per process. Matrices that need power steps or LAPACK (a rank-3 F) are handed
 back to the numpy or float path, as are all calls when numba is not installed, batches below
-:data:`MIN_BATCH`, one F when numba has no writable cache directory, and everything when
-the environment variable ``SELFCAL_NUMBA=0`` is set.
+:data:`MIN_BATCH`, and everything when the environment variable ``SELFCAL_NUMBA=0`` is set.
+One F per call runs compiled only with ``SELFCAL_NUMBA=1`` (and a writable cache
+directory): see :func:`single_enabled`.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ from ..validation import require_finite
 from . import inputs
 from .classify import NEWSAM_SCORES, OK, STURM_SCORES, Request, SharedValues, TwoFocalValues
 
-__all__ = ["MIN_BATCH", "available", "enabled", "single_enabled", "solve_compiled",
-           "solve_single"]
+__all__ = ["MIN_BATCH", "available", "enabled", "single_available", "single_enabled",
+           "solve_compiled", "solve_single"]
 
 #: Batches below this run on numpy: the one-time compilation (seconds) would dominate.
 MIN_BATCH = 100_000
@@ -53,13 +54,21 @@ def available() -> bool:
 _ENV = getattr(os.environ, "_data", None)
 _KEY: Any = os.environ.encodekey("SELFCAL_NUMBA") if _ENV is not None else None  # type: ignore[attr-defined]
 _OFF = os.environ.encodevalue("0") if _ENV is not None else None  # type: ignore[attr-defined]
+_ON = os.environ.encodevalue("1") if _ENV is not None else None  # type: ignore[attr-defined]
 
 
 def _switched_off() -> bool:
     """``SELFCAL_NUMBA=0`` in the environment (read at every call)."""
     if _ENV is None:
-        return os.environ.get("SELFCAL_NUMBA", "1") == "0"
+        return os.environ.get("SELFCAL_NUMBA", "") == "0"
     return _ENV.get(_KEY) == _OFF
+
+
+def _switched_on() -> bool:
+    """``SELFCAL_NUMBA=1`` in the environment (read at every call)."""
+    if _ENV is None:
+        return os.environ.get("SELFCAL_NUMBA", "") == "1"
+    return _ENV.get(_KEY) == _ON
 
 
 def enabled(n: int) -> bool:
@@ -67,13 +76,19 @@ def enabled(n: int) -> bool:
     return n >= MIN_BATCH and not _switched_off() and available()
 
 
+def single_available() -> bool:
+    """Whether one F per call can run compiled: numba is installed and can keep the loops in
+    its on-disk cache (else each process would compile them for seconds before its first
+    F)."""
+    return available() and _module().CACHED
+
+
 def single_enabled() -> bool:
-    """Whether one F per call runs compiled: numba is installed, not switched off, and can
-    keep the loops in its on-disk cache (else each process would compile them for seconds
-    before its first F)."""
-    if _switched_off() or not available():
-        return False
-    return _module().CACHED
+    """Whether one F per call runs compiled: only on request (``SELFCAL_NUMBA=1``) and where
+    :func:`single_available`. By default one F stays on Python floats: a process that
+    solves a few F (the CLI) would otherwise pay numba's import (0.4 s) and, the first time
+    on a machine, up to a minute of compilation, to save about 20 us per F."""
+    return _switched_on() and single_available()
 
 
 @functools.cache
