@@ -427,8 +427,8 @@ def one_two_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: fl
             break
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
-        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if True
-                              else ob[2 * BLOCK])
+        # re-solve at the estimate: the geometric mean of the two focal lengths
+        ib[13 * BLOCK + 1] = math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK])
     sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
     return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
 
@@ -458,8 +458,8 @@ def one_two_bougnoux(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
             break
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
-        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if True
-                              else ob[2 * BLOCK])
+        # re-solve at the estimate: the geometric mean of the two focal lengths
+        ib[13 * BLOCK + 1] = math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK])
     sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
     return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
 
@@ -489,8 +489,7 @@ def one_shared_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s:
             break
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
-        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if False
-                              else ob[2 * BLOCK])
+        ib[13 * BLOCK + 1] = ob[2 * BLOCK]  # re-solve at the estimate
     sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
     return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
 
@@ -520,8 +519,7 @@ def one_shared_sturm(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
             break
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
-        ib[13 * BLOCK + 1] = (math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK]) if False
-                              else ob[2 * BLOCK])
+        ib[13 * BLOCK + 1] = ob[2 * BLOCK]  # re-solve at the estimate
     sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
     return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
 
