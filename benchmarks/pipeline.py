@@ -263,7 +263,8 @@ def _uzh_matches(u: Any, pp: tuple[float, float]) -> Any:
 #: Columns of the printed accuracy table; the rest (reasons, COLMAP's seconds per stage) go to
 #: the notes table (all are in the JSON).
 ACCURACY_COLUMNS = ["dataset", "expected", "f_true", "status", "f_est", "rel_error_pct",
-                    "f_std", "error_in_std", "pairs_used", "pairs", "seconds", "colmap_status",
+                    "f_std", "error_in_std", "camera_model", "k1", "pairs_used", "pairs",
+                    "seconds", "colmap_status",
                     "colmap_f", "colmap_rel_error_pct", "colmap_k1", "colmap_registered",
                     "colmap_seconds"]
 
