@@ -555,7 +555,8 @@ def test_a_diverging_start_is_a_status_not_a_crash():
     overflow and numpy's eigh raise; now it is a falsy result with a reason. Where the
     divergence ends depends on rounding (the shared 8-point and geometry primitives moved
     it, and so do BLAS threads): the singular normal equations (DEGENERATE, "diverged"), a
-    covariance that no longer pins f (DEGENERATE, "degenerate") or a focal length through
+    covariance that no longer pins an intrinsic (DEGENERATE, "cy is not determined by the
+    data", with a multi-threaded BLAS) or a focal length through
     zero (NOT_CONVERGED, "non-positive"); either way a status, never a crash or an OK."""
     from selfcal.reproduce._runner import trial_rng
 
@@ -572,7 +573,7 @@ def test_a_diverging_start_is_a_status_not_a_crash():
         if noise == 8.0:
             assert not cal and cal.status in (Status.DEGENERATE, Status.NOT_CONVERGED)
             assert any(w in cal.diagnostics.message
-                       for w in ("diverged", "non-positive", "degenerate"))
+                       for w in ("diverged", "non-positive", "is not determined by the data"))
         elif cal:  # the 4 px start now converges: then to the truth
             assert abs(cal.K[0, 0] / trial.K[0, 0] - 1) < 0.05
 

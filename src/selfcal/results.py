@@ -259,6 +259,19 @@ class Calibration(ResultBase):
             return None
         return dict(zip(self.parameter_names, np.sqrt(np.diag(self.covariance)).tolist()))
 
+    @property
+    def distortion(self) -> tuple[float, ...]:
+        """The radial terms ``(k1,)`` or ``(k1, k2)`` (normalized radius) of a radial model's
+        refinement; empty for the others."""
+        par = self.diagnostics.scores.get("parameters") or {}
+        return tuple(float(par[k]) for k in ("k1", "k2") if k in par)
+
+    @property
+    def distortion_std(self) -> tuple[float, ...]:
+        """The standard deviations of :attr:`distortion` (NaN where not available)."""
+        sd = self.std or {}
+        return tuple(float(sd.get(k, np.nan)) for k in ("k1", "k2")[:len(self.distortion)])
+
 
 @dataclass(frozen=True)
 class MotionResult(ResultBase):

@@ -36,6 +36,9 @@ O = Outcome
 
 
 def _defaults(cls: type) -> dict[str, Any]:
+    # _frozen skips __init__: a class that validates in __post_init__ must not take it
+    if hasattr(cls, "__post_init__"):
+        raise TypeError(f"{cls.__name__} has a __post_init__ that _frozen would skip")
     out = {}
     for f in dataclasses.fields(cls):
         if f.default is not dataclasses.MISSING:

@@ -12,7 +12,7 @@ or multi-modal profile).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,7 @@ from ..refinement import (
     focal_profile,
     refine_calibration,
     register_views,
+    undistorted_tracks,
 )
 from ..results import Calibration, Diagnostics, ResultBase, Status
 from ..tracks import Tracks, as_tracks
@@ -181,28 +182,10 @@ def sweep_focal_lengths(image_size: tuple[float, float],
     return [0.5 * w / np.tan(np.radians(v) / 2.0) for v in fov_deg]
 
 
-def _radial(cal: Calibration | None) -> tuple[float, ...]:
-    """The radial terms (k1, k2) a bundle adjustment estimated (empty for a pinhole)."""
-    if cal is None or not cal.diagnostics.scores.get("parameters"):
-        return ()
-    par = cal.diagnostics.scores["parameters"]
-    return tuple(float(par[k]) for k in ("k1", "k2") if k in par)
-
-
 def _from_division(lam: float, model: str) -> tuple[float, ...]:
     """The radial terms of ``model`` closest to the division model's ``lam`` near the centre
     (``u = n (1 + lam r^2 + 2 lam^2 r^4 + ...)``)."""
     return {"f": (), "f+k1": (lam,), "f+k1k2": (lam, 2.0 * lam * lam)}[model]
-
-
-def _undistorted(tracks: Tracks, camera: Camera | None) -> Tracks:
-    """The tracks a pinhole with the camera's f and principal point would see; observations
-    beyond the radius the distortion reaches are dropped."""
-    if camera is None or camera.model == "SIMPLE_PINHOLE" or not any(camera.params):
-        return tracks
-    xy = camera.undistort_pixels(tracks.xy, beyond="nan")
-    ok = np.all(np.isfinite(xy), axis=1)
-    return replace(tracks, xy=np.where(ok[:, None], xy, tracks.xy)).select_observations(ok)
 
 
 @dataclass
@@ -225,12 +208,12 @@ class _Reconstruction:
 
     @property
     def k1(self) -> float:
-        k = _radial(self.cal) if self.cal else ()
+        k = self.cal.distortion if self.cal else ()
         return k[0] if k else 0.0
 
     def summary(self) -> dict[str, Any]:
         return {"f0": self.f0, "distortion0": self.lam0, "source": self.source, "f": self.f,
-                "distortion": list(_radial(self.cal)) if self.cal else [],
+                "distortion": list(self.cal.distortion) if self.cal else [],
                 "registered": int(len(self.views)) if self.cal else 0, "cost": self.cost,
                 "note": self.note}
 
@@ -248,7 +231,7 @@ def _robust_cost(tracks: Tracks, rec_tracks: Tracks | None, cal: Calibration | N
     t = np.stack([v for _, v in cal.poses])
     X = P[rec_tracks.point]
     Y = np.einsum("mij,mj->mi", R[rec_tracks.view], X) + t[rec_tracks.view]
-    k1, k2 = (*_radial(cal), 0.0, 0.0)[:2]
+    k1, k2 = (*cal.distortion, 0.0, 0.0)[:2]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         n = Y[:, :2] / Y[:, 2:]
         r2 = np.sum(n * n, axis=1)
@@ -310,8 +293,9 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
         K = intrinsics(f, pp)
         # the pairs' F saw the distorted pixels: their poses seed an undistorted registration
         known = pair_poses_at(K) if pair_poses_at is not None and camera is None else None
-        reg = register_views(_undistorted(tracks, camera), K, pair_poses=known, threshold=tau,
-                             rng=gen)
+        seen = tracks if camera is None else undistorted_tracks(
+            tracks, [camera] * tracks.num_views, drop=True)
+        reg = register_views(seen, K, pair_poses=known, threshold=tau, rng=gen)
         n = int(reg.registered.sum())
         if best is not None and n <= int(best[0].sum()):
             break
@@ -349,7 +333,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
         best = (reg.registered.copy(), cal, reg.unregistered)
         if n == tracks.num_views:
             break
-        f, radial = float(cal.K[0, 0]), _radial(cal)
+        f, radial = float(cal.K[0, 0]), cal.distortion
         if radial:
             try:
                 camera = Camera(opts.camera_model, f, pp[0], pp[1], radial)
@@ -360,7 +344,8 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
         return failure
     registered, cal, unregistered = best
     sub, kept, full = _adjust(tracks, registered, cal.K, cal.poses, None, None,
-                              opts.max_tracks, opts.bundle_max_iterations, model, _radial(cal))
+                              opts.max_tracks, opts.bundle_max_iterations, model,
+                              cal.distortion)
     if not full:
         return failed(kept, unregistered, full.diagnostics.message, full.status,
                       np.stack([r for r, _ in cal.poses]))
@@ -509,8 +494,8 @@ def _pp_sensitivity(best: _Reconstruction, pp: tuple[float, float], delta: float
     cal = best.cal
     assert cal and best.tracks is not None and best.f is not None
     init: dict[str, Any] = {"poses": list(cal.poses)}
-    if any(_radial(cal)):
-        init["distortion"] = _radial(cal)
+    if any(cal.distortion):
+        init["distortion"] = cal.distortion
     moves = []
     for dx, dy in ((delta, 0.0), (0.0, delta)):
         moved = refine_calibration(best.tracks, {**init, "K": intrinsics(best.f, (pp[0] + dx,
@@ -535,8 +520,7 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
     motion = describe_motion(R)
     prof = focal_profile(best.tracks, cal) if opts.profile else None
     views = tuple(int(v) for v in best.views)
-    radial = _radial(cal)
-    radial_std = tuple(float((cal.std or {}).get(k, np.nan)) for k in ("k1", "k2")[:len(radial)])
+    radial, radial_std = cal.distortion, cal.distortion_std
     common = dict(principal_point=pp, registered=views, unregistered=best.unregistered,
                   poses=tuple(cal.poses), profile=prof, motion=motion, hypotheses=summaries,
                   rms_error=cal.rms_error, num_tracks=int(best.tracks.num_points),
@@ -546,9 +530,11 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
         scores.update(profile_std=prof.f_std, profile_interval=prof.interval,
                       profile_flat=prof.flat, profile_second_minimum=prof.second_minimum)
     std = max(sd, prof.f_std) if prof is not None and np.isfinite(prof.f_std) else sd
+    moved_fails = False
     if pp_std is not None:
         sens = _pp_sensitivity(best, pp, pp_std, opts)
         scores["principal_point_sensitivity"] = sens
+        moved_fails = not np.isfinite(sens)
         std = float(np.hypot(std, sens))
     lens = "".join(f", {k} = {v:.3g} +- {e:.2g}" for k, v, e in zip(("k1", "k2"), radial,
                                                                      radial_std))
@@ -561,6 +547,9 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
         why = "the profile of f has a second valley as deep as the first"
     elif prof is not None and not prof.determined:
         why = "the profile of f does not rise on both sides of its minimum"
+    elif moved_fails:
+        why = (f"with the assumed principal point moved by its std ({pp_std:g} px) the "
+               "bundle adjustment no longer determines f")
     elif not np.isfinite(std) or std > opts.max_relative_std * f:
         why = (f"f = {f:.0f} has a standard deviation of {std:.0f} px "
                f"(> {100 * opts.max_relative_std:.0f} %)")

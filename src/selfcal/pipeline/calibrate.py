@@ -776,10 +776,7 @@ def _calibrate_general(general: list[ImagePair], pairs: list[ImagePair],
                     ref = _refined(chosen)
                     assert ref is not None
                     rms, sd = ref.rms, ref.std
-                    par = chosen.diagnostics.scores["parameters"]
-                    names = [n for n in ("k1", "k2") if n in par]
-                    distortion = tuple(float(par[n]) for n in names)
-                    distortion_std = tuple(float(sd.get(n, np.nan)) for n in names)
+                    distortion, distortion_std = chosen.distortion, chosen.distortion_std
             if shared:
                 fr, sr = float(ref.K[0, 0]), float(sd.get("f", np.nan))
                 scores.update(refined_focal=fr, refined_std=sr)

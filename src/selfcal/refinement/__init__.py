@@ -6,10 +6,12 @@
   the covariance of the intrinsics (points eliminated by the Schur complement).
 * :func:`register_views` - incremental registration of many views at one assumed K.
 * :func:`select_camera_model` - the radial distortion terms the views determine.
+* :func:`undistorted_tracks` - the tracks pinholes would see through given cameras.
 * :func:`focal_profile` - the profile likelihood of f around a bundle adjustment's optimum.
 * :func:`tracks_from_views` - per-view arrays (+ visibility) to the (M, 4) tracks table.
 """
 
+from ._observations import undistorted_tracks
 from .calibration import LOSSES, MODELS, refine_calibration, tracks_from_views
 from .focal_lengths import PRIOR_FOCAL_FACTOR, estimate_focal_lengths
 from .incremental import Registration, adjust_poses_and_points, register_views
@@ -30,4 +32,5 @@ __all__ = [
     "select_camera_model",
     "refine_calibration",
     "tracks_from_views",
+    "undistorted_tracks",
 ]

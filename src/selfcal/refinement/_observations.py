@@ -13,7 +13,7 @@ NaN:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -132,19 +132,25 @@ def parse_initial(initial: Any, num_views: int, num_points: int) -> Initial:
     return Initial(Ks, poses, points, distortion)
 
 
-def undistorted_tracks(tracks: Tracks, Ks: list[np.ndarray],
-                       distortion: tuple[float, float]) -> Tracks:
-    """The tracks a pinhole with the same ``Ks`` would see under the radial ``distortion``
-    ``(k1, k2)`` (normalized radius): the start of a radial model is triangulated from them.
-    Observations beyond the radius that distortion reaches keep their pixels."""
-    if not any(distortion):
+def radial_cameras(Ks: Sequence[np.ndarray], distortion: Sequence[float]) -> list[Camera]:
+    """One RADIAL camera per view: its K's mean focal length and principal point, and the
+    shared ``distortion`` ``(k1, k2)``."""
+    k = (float(distortion[0]), float(distortion[1]))
+    return [Camera("RADIAL", 0.5 * (K[0, 0] + K[1, 1]), K[0, 2], K[1, 2], k) for K in Ks]
+
+
+def undistorted_tracks(tracks: Tracks, cameras: Sequence[Camera], *,
+                       drop: bool = False) -> Tracks:
+    """The tracks pinholes with the ``cameras``' (one per view) focal lengths and principal
+    points would see. An observation beyond the radius its camera's distortion reaches keeps
+    its pixels, or is dropped with ``drop``."""
+    if all(c.model == "SIMPLE_PINHOLE" or not any(c.params) for c in cameras):
         return tracks
     xy = tracks.xy.copy()
-    for v in range(tracks.num_views):
+    for v, cam in enumerate(cameras):
         sel = tracks.view == v
-        K = Ks[v]
-        cam = Camera("RADIAL", 0.5 * (K[0, 0] + K[1, 1]), K[0, 2], K[1, 2],
-                     (float(distortion[0]), float(distortion[1])))
-        und = cam.undistort_pixels(xy[sel], beyond="nan")
-        xy[sel] = np.where(np.isnan(und), xy[sel], und)
-    return replace(tracks, xy=xy)
+        xy[sel] = cam.undistort_pixels(xy[sel], beyond="nan")
+    beyond = np.isnan(xy).any(axis=1)
+    xy[beyond] = tracks.xy[beyond]
+    out = replace(tracks, xy=xy)
+    return out.select_observations(~beyond) if drop and beyond.any() else out

@@ -14,7 +14,7 @@ from ..validation import as_count, as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import PairPoses, initialize
-from ._observations import parse_initial, undistorted_tracks
+from ._observations import parse_initial, radial_cameras, undistorted_tracks
 
 __all__ = ["LOSSES", "MODELS", "refine_calibration", "tracks_from_views"]
 
@@ -336,8 +336,8 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
     if model == "f+k1" and init.distortion[1] != 0.0:
         raise InputError("initial distortion: model 'f+k1' has no k2")
     # a radial start: the initial points are triangulated from the undistorted observations
-    candidates, notes = initialize(undistorted_tracks(tracks, init.Ks, init.distortion), init,
-                                   motion, pair_poses)
+    start = undistorted_tracks(tracks, radial_cameras(init.Ks, init.distortion))
+    candidates, notes = initialize(start, init, motion, pair_poses)
     intr = intrinsics_model(model, init.Ks, init.distortion)
     out: Outcome | str = "no initialization"
     used = ""

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..focal import focal_lengths_from_fundamental, shared_focal_from_fundamental
 from ..fundamental import estimate_fundamental, estimate_homography
 from ..fundamental.division import estimate_fundamental_division, undistort_division
-from ..geometry import hat
+from ..geometry import fundamental_from_pose
 from ..geometry.intrinsics import PRIOR_FOCAL_FACTOR, image_center, intrinsics
 from ..results import Diagnostics, FocalResult, FundamentalResult, Status
 from ..tracks import Tracks
@@ -389,8 +389,7 @@ def estimate_focal_lengths(x1: np.ndarray, x2: np.ndarray,
 def _finish(out: Outcome, scores: dict[str, Any], init_note: str, shared: bool,
             max_relative_std: float, configuration: Any) -> FocalResult:
     K1, K2 = out.Ks
-    Fr = np.linalg.inv(K2).T @ (hat(out.t[1]) @ out.R[1]) @ np.linalg.inv(K1)
-    Fr /= np.linalg.norm(Fr)
+    Fr = fundamental_from_pose(K1, K2, out.R[1], out.t[1])
     determined, std, rel, reason = assess(out.names, out.theta, out.cov_theta, out.singular,
                                           max_relative_std, out.sigma)
     f = (float(out.theta[0]), float(out.theta[0])) if shared else (
@@ -490,10 +489,8 @@ def _with_division(x1: Any, x2: Any, pp1: Any, pp2: Any, *, shared_focal: bool, 
                        method="bundle adjustment (SIMPLE_RADIAL)")
     f, sd = float(par["f"]), float(std["f"])
     sc.update(f=(f, f), std=std, rms_error=cal.rms_error, camera_model="SIMPLE_RADIAL")
-    R1, t1 = cal.poses[1]
-    Ki = np.linalg.inv(cal.K)
-    Fr = Ki.T @ (hat(t1) @ R1) @ Ki
+    Fr = fundamental_from_pose(cal.K, cal.K, *cal.poses[1])
     return _result(Status.OK, f"{what}: f = {f:.2f} +- {sd:.2f} px, k1 = {par['k1']:.4g} +- "
                    f"{std['k1']:.2g}, RMS {cal.rms_error:.3g} px", sc, shared=True,
-                   f=(f, f), std=(sd, sd), inliers=inliers, F=Fr / np.linalg.norm(Fr),
+                   f=(f, f), std=(sd, sd), inliers=inliers, F=Fr,
                    method="bundle adjustment (SIMPLE_RADIAL)", residual=cal.rms_error)

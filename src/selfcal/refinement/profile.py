@@ -121,8 +121,7 @@ def _start(cal: Calibration, tracks: Tracks) -> tuple[Tracks, np.ndarray, np.nda
     R = np.stack([r for r, _ in cal.poses])
     t = np.stack([v for _, v in cal.poses])
     Ks = np.array(cal.Ks if cal.Ks is not None else [cal.K] * len(R), dtype=np.float64)
-    radial = tuple(float(sc["parameters"][k]) for k in ("k1", "k2") if k in sc["parameters"])
-    return sub, R, t, X, Ks, radial
+    return sub, R, t, X, Ks, cal.distortion
 
 
 def focal_profile(tracks: Tracks, calibration: Calibration, *, span: float = PROFILE_SPAN,
