@@ -202,28 +202,69 @@ def test_one_F_validation_on_both_paths(numba_on: str, rng: np.random.Generator,
 
 
 def test_one_F_result_is_the_dataclass(rng: np.random.Generator) -> None:
-    """The single result (built without the dataclass __init__) is the frozen dataclass:
-    every field set, equal to the one its __init__ builds, still frozen."""
+    """The single result (built without the dataclass __init__) is the frozen, slotted
+    dataclass: every field set, equal to the one its __init__ builds, still frozen, and it
+    pickles. Each method's scores are the names the assembly documents."""
     import dataclasses
+    import pickle
+
+    from selfcal.focal import assembly
 
     F = random_configurations(1, rng)["F"][0]
-    for r in (selfcal.focal_lengths_from_fundamental(F, (320, 240), (320, 240)),
-              selfcal.shared_focal_from_fundamental(F, (320, 240), "sturm")):
+    for r, keys in ((selfcal.focal_lengths_from_fundamental(F, (320, 240), (320, 240)),
+                     assembly._SCORES_TWO),
+                    (selfcal.shared_focal_from_fundamental(F, (320, 240), "sturm"),
+                     assembly._SCORES_STURM),
+                    (selfcal.shared_focal_from_fundamental(F, (320, 240), "newsam"),
+                     assembly._SCORES_NEWSAM)):
+        assert not hasattr(r, "__dict__") and not hasattr(r.diagnostics, "__dict__")
         names = [f.name for f in dataclasses.fields(r)]
-        assert sorted(vars(r)) == sorted(names)
         again = dataclasses.replace(r, diagnostics=dataclasses.replace(r.diagnostics))
         for name in names:
             if name not in ("diagnostics", "F"):
                 assert getattr(again, name) == getattr(r, name), name
         assert again.F is r.F
-        assert sorted(vars(r.diagnostics)) == sorted(
-            f.name for f in dataclasses.fields(r.diagnostics))
         assert again.diagnostics.scores == r.diagnostics.scores
         assert again.diagnostics.message == r.diagnostics.message
+        assert list(r.diagnostics.scores) == [*keys, "threshold"]
+        back = pickle.loads(pickle.dumps(r))
+        assert back.f1 == r.f1 and back.status == r.status and np.array_equal(back.F, r.F)
+        assert back.diagnostics.scores == r.diagnostics.scores
         with pytest.raises(dataclasses.FrozenInstanceError):
             r.f1 = 1.0  # type: ignore[misc]
         with pytest.raises(dataclasses.FrozenInstanceError):
             r.diagnostics.message = ""  # type: ignore[misc]
+    batch = selfcal.shared_focal_from_fundamental(np.stack([F, F]), (320, 240), "newsam")
+    assert list(batch.diagnostics.scores) == [*assembly._SCORES_NEWSAM, "threshold"]
+
+
+def test_result_builder_equals_the_constructor() -> None:
+    """The assembly's builders set every field in the dataclass's order, as its
+    constructor does, and refuse a class whose __post_init__ they would skip."""
+    import dataclasses
+
+    from selfcal.focal import assembly
+    from selfcal.results import Diagnostics, FocalResult
+
+    values = tuple(range(len(dataclasses.fields(FocalResult))))
+    built = assembly._focal(*values)
+    ref = FocalResult(*values)
+    assert [getattr(built, f.name) for f in dataclasses.fields(FocalResult)] == list(values)
+    assert built == ref
+    d = tuple(f"v{k}" for k in range(len(dataclasses.fields(Diagnostics))))
+    assert assembly._diagnostics(*d) == Diagnostics(*d)
+    with pytest.raises(ValueError):
+        assembly._focal(*values[:-1])  # a field left out
+
+    @dataclasses.dataclass(frozen=True, slots=True)
+    class Checked:
+        x: float
+
+        def __post_init__(self) -> None:
+            pass
+
+    with pytest.raises(TypeError, match="__post_init__"):
+        assembly._builder(Checked)
 
 
 def _compare_batches(got: selfcal.FocalResult, ref: selfcal.FocalResult) -> None:

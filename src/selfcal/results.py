@@ -102,7 +102,9 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
-@dataclass(frozen=True)
+# slotted, as FocalResult: one F per call builds one of each, and a dict-less object is
+# cheaper to build and for the garbage collector to track (the caller may keep millions)
+@dataclass(frozen=True, slots=True)
 class Diagnostics:
     """Why a result is what it is; present on success and on failure.
 
@@ -140,6 +142,8 @@ class Diagnostics:
 
 class ResultBase:
     """Mixin: truthy iff every status is OK."""
+
+    __slots__ = ()  # lets a slotted result (FocalResult) go without an instance dict
 
     status: BatchStatus
 
@@ -193,7 +197,7 @@ class HomographyResult(ResultBase):
         return 0 if self.inliers is None else int(np.count_nonzero(self.inliers))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class FocalResult(ResultBase):
     """Focal lengths in pixels of the camera of ``x1`` (``f1``) and of ``x2`` (``f2``).
 

@@ -402,12 +402,25 @@ def shared_sturm(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool,
         _scatter_far(ib2, ob2, _SHARED, gidx, k, S, out, code, far, flag, sv)
 
 
+@_jit
+def _single_out(ib: Any, ob: Any, a: int, rows: int) -> Any:
+    """What a one-F kernel returns, one array (a single object to hand back to Python):
+    the scale of column ``a`` of the block, then that column of ``ob`` (``rows`` values:
+    status as in the loops, 100 where the re-solve needs the numpy path; code; the
+    core's values; far; the method's scores), then the singular values (0 unless solved)."""
+    out = np.empty(rows + 4)
+    out[0] = ib[13 * BLOCK + a]
+    for r in range(rows):
+        out[1 + r] = ob[r * BLOCK + a]
+    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
+    out[rows + 1], out[rows + 2], out[rows + 3] = sv
+    return out
+
+
 @_cached(error_model="numpy")
 def one_two_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
                    threshold: float, auto: bool) -> Any:
-    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
-    output column)``, status as in the loops (100: the re-solve needs the numpy path),
-    then the singular values."""
+    """One F (a (3, 3) array) through the loop's block code: see :func:`_single_out`."""
     ib = np.empty(14 * BLOCK)
     ob = np.empty(_TWO_OB)
     for k in range(9):
@@ -419,7 +432,9 @@ def one_two_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: fl
         _two_block(ib[attempt:], ob[attempt:], 1, True, threshold)
         if attempt == 1:
             if ob[1] != 0.0:
-                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+                out = _single_out(ib, ob, 0, ob.size // BLOCK)
+                out[1] = 100.0
+                return out
             if ob[BLOCK + 1] == OK:
                 a = 1
             break
@@ -429,16 +444,13 @@ def one_two_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: fl
             ib[q * BLOCK + 1] = ib[q * BLOCK]
         # re-solve at the estimate: the geometric mean of the two focal lengths
         ib[13 * BLOCK + 1] = math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK])
-    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
-    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+    return _single_out(ib, ob, a, ob.size // BLOCK)
 
 
 @_cached(error_model="numpy")
 def one_two_bougnoux(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
                      threshold: float, auto: bool) -> Any:
-    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
-    output column)``, status as in the loops (100: the re-solve needs the numpy path),
-    then the singular values."""
+    """One F (a (3, 3) array) through the loop's block code: see :func:`_single_out`."""
     ib = np.empty(14 * BLOCK)
     ob = np.empty(_TWO_OB)
     for k in range(9):
@@ -450,7 +462,9 @@ def one_two_bougnoux(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
         _two_block(ib[attempt:], ob[attempt:], 1, False, threshold)
         if attempt == 1:
             if ob[1] != 0.0:
-                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+                out = _single_out(ib, ob, 0, ob.size // BLOCK)
+                out[1] = 100.0
+                return out
             if ob[BLOCK + 1] == OK:
                 a = 1
             break
@@ -460,16 +474,13 @@ def one_two_bougnoux(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
             ib[q * BLOCK + 1] = ib[q * BLOCK]
         # re-solve at the estimate: the geometric mean of the two focal lengths
         ib[13 * BLOCK + 1] = math.sqrt(ob[2 * BLOCK] * ob[3 * BLOCK])
-    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
-    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+    return _single_out(ib, ob, a, ob.size // BLOCK)
 
 
 @_cached(error_model="numpy")
 def one_shared_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
                       threshold: float, auto: bool) -> Any:
-    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
-    output column)``, status as in the loops (100: the re-solve needs the numpy path),
-    then the singular values."""
+    """One F (a (3, 3) array) through the loop's block code: see :func:`_single_out`."""
     ib = np.empty(14 * BLOCK)
     ob = np.empty(_NEWSAM_OB)
     for k in range(9):
@@ -481,7 +492,9 @@ def one_shared_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s:
         _newsam_block(ib[attempt:], ob[attempt:], 1, threshold)
         if attempt == 1:
             if ob[1] != 0.0:
-                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+                out = _single_out(ib, ob, 0, ob.size // BLOCK)
+                out[1] = 100.0
+                return out
             if ob[BLOCK + 1] == OK:
                 a = 1
             break
@@ -490,16 +503,13 @@ def one_shared_newsam(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s:
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
         ib[13 * BLOCK + 1] = ob[2 * BLOCK]  # re-solve at the estimate
-    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
-    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+    return _single_out(ib, ob, a, ob.size // BLOCK)
 
 
 @_cached(error_model="numpy")
 def one_shared_sturm(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: float,
                      threshold: float, auto: bool) -> Any:
-    """One F (a (3, 3) array) through the loop's block code: ``(status, scale, the block's
-    output column)``, status as in the loops (100: the re-solve needs the numpy path),
-    then the singular values."""
+    """One F (a (3, 3) array) through the loop's block code: see :func:`_single_out`."""
     ib = np.empty(14 * BLOCK)
     ob = np.empty(_STURM_OB)
     for k in range(9):
@@ -511,7 +521,9 @@ def one_shared_sturm(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
         _sturm_block(ib[attempt:], ob[attempt:], 1, threshold)
         if attempt == 1:
             if ob[1] != 0.0:
-                return 100.0, s, ob[0::BLOCK], (0.0, 0.0, 0.0)
+                out = _single_out(ib, ob, 0, ob.size // BLOCK)
+                out[1] = 100.0
+                return out
             if ob[BLOCK + 1] == OK:
                 a = 1
             break
@@ -520,8 +532,7 @@ def one_shared_sturm(F: Any, p1x: float, p1y: float, p2x: float, p2y: float, s: 
         for q in range(13):
             ib[q * BLOCK + 1] = ib[q * BLOCK]
         ib[13 * BLOCK + 1] = ob[2 * BLOCK]  # re-solve at the estimate
-    sv = _singular_values(ib, a) if ob[a] == 0.0 else (0.0, 0.0, 0.0)
-    return ob[a], ib[13 * BLOCK + a], ob[a::BLOCK], sv
+    return _single_out(ib, ob, a, ob.size // BLOCK)
 
 
 LOOPS = {"two_newsam": two_newsam, "two_bougnoux": two_bougnoux, "newsam": shared_newsam,

@@ -38,10 +38,18 @@ _DEFAULT_REQUESTS = {(shared, method): Request(shared, method, t)
                      for method in methods}
 
 
-def _request(shared: bool, method: str, threshold: Any, default: float) -> Request:
-    """The request (built once for the default threshold: a tenth of a us per F)."""
+def _request(shared: bool, method: Any, threshold: Any, default: float) -> Request:
+    """The request, its method checked (built once for the default threshold: a tenth of a
+    us per F)."""
+    try:
+        request = _DEFAULT_REQUESTS.get((shared, method))
+    except TypeError:  # an unhashable method
+        request = None
+    if request is None:  # not a method of this family: InputError
+        methods = SHARED_METHODS if shared else TWO_FOCAL_METHODS
+        request = _DEFAULT_REQUESTS[shared, choice(method, "method", methods)]
     if threshold is None:
-        return _DEFAULT_REQUESTS[shared, method]
+        return request
     return Request(shared, method, threshold_value(threshold, default))
 
 
@@ -162,7 +170,6 @@ def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_poin
     """
     inputs = validate_inputs(F, principal_point1, principal_point2, scale,
                              entries=not fast.single_enabled())
-    choice(method, "method", TWO_FOCAL_METHODS)
     request = _request(False, method, threshold, DEGENERACY_THRESHOLD)
     return build_result(solve(inputs, request), inputs.F, request)
 
@@ -257,7 +264,6 @@ def shared_focal_from_fundamental(F: Any, principal_point: Any, method: str = "n
     inputs = validate_inputs(F, principal_point, principal_point if second is None else second,
                              scale, ("principal_point", "principal_point2"),
                              entries=not fast.single_enabled())
-    choice(method, "method", SHARED_METHODS)
     request = _request(True, method, threshold, SHARED_THRESHOLD)
     return build_result(solve(inputs, request), inputs.F, request)
 

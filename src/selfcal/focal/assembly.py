@@ -33,33 +33,38 @@ _SCORES_NEWSAM = tuple(k for k in _SCORES_SHARED if k not in STURM_SCORES)
 _SCORES_STURM = tuple(k for k in _SCORES_SHARED if k not in NEWSAM_SCORES)
 
 O = Outcome
+_OK_STATUS = OUTCOMES[OK][0]
 
 
-def _defaults(cls: type) -> dict[str, Any]:
-    # _frozen skips __init__: a class that validates in __post_init__ must not take it
-    if hasattr(cls, "__post_init__"):
-        raise TypeError(f"{cls.__name__} has a __post_init__ that _frozen would skip")
-    out = {}
-    for f in dataclasses.fields(cls):
-        if f.default is not dataclasses.MISSING:
-            out[f.name] = f.default
-    return out
+def _builder(cls: type) -> Any:
+    """``make(*values)``: ``cls(*values)`` for a frozen, slotted dataclass without a
+    ``__post_init__``, every field given in order, faster (its ``__init__`` parses the
+    arguments and sets each field through ``object.__setattr__``; this calls each slot's
+    own setter)."""
+    if hasattr(cls, "__post_init__"):  # it would be skipped
+        raise TypeError(f"{cls.__name__} has a __post_init__ that the builder would skip")
+    put = tuple(getattr(cls, f.name).__set__ for f in dataclasses.fields(cls))
+    new = object.__new__
+
+    def make(*values: Any) -> Any:
+        obj = new(cls)
+        for set_field, value in zip(put, values, strict=True):
+            set_field(obj, value)
+        return obj
+    return make
 
 
-_FOCAL_DEFAULTS = _defaults(FocalResult)
-_DIAG_DEFAULTS = _defaults(Diagnostics)
+# field order: message, configuration, singular_values, condition_number, residual, scores
+_diagnostics = _builder(Diagnostics)
+# f1, f2, status, diagnostics, f, f1_std, f2_std, f_std, inliers, F, method
+_focal = _builder(FocalResult)
 
 
-def _frozen(cls: type, defaults: dict[str, Any], values: dict[str, Any]) -> Any:
-    """``cls(**values)`` for a frozen dataclass without a ``__post_init__``, at a fifth of
-    the cost (its ``__init__`` sets each field through ``object.__setattr__``): the same
-    instance dict, fields without a given value at their defaults. ``values`` must hold
-    every field whose default is a factory."""
-    obj = object.__new__(cls)
-    d = obj.__dict__
-    d.update(defaults)
-    d.update(values)
-    return obj
+def _singular_values(sv: Any) -> np.ndarray:
+    """The record's singular values as a float array (the compiled kernel's already are)."""
+    if type(sv) is np.ndarray:
+        return sv
+    return np.array(sv, dtype=np.float64)
 
 
 def _raise_rank(code: Any, batch: bool) -> None:
@@ -86,9 +91,9 @@ def _detail(code: int, v: Any, threshold: float) -> str:
     return ""
 
 
-def _summary(v: Any, method: str, solver: str) -> str:
+def _summary(v: Any, method: str, solver: str, shared: bool) -> str:
     how = f"{method} ({solver})" if solver else method
-    if isinstance(v, SharedValues):
+    if shared:
         return f"{how}: f = {v.f:.6g} px (score {v.shared_score:.3g})"
     return (f"{how}: f1 = {v.f1:.6g} px, f2 = {v.f2:.6g} px (class (i) score "
             f"{v.class_i:.3g}, class (ii) score {v.class_ii:.3g})")
@@ -106,17 +111,22 @@ def _filled(table: np.ndarray, n: int, idx: np.ndarray, codes: np.ndarray) -> np
 
 def _scores(v: TwoFocalValues | SharedValues, keys: tuple[str, ...], threshold: float
             ) -> dict[str, Any]:
-    if keys is _SCORES_TWO:  # every field is set: one dict display (half the time)
-        scores = {"class_i": v.class_i, "class_ii": v.class_ii, "factor_28": v.factor_28,
-                  "factor_29": v.factor_29, "det_C": v.det_C, "f1_squared": v.f1_squared,
-                  "f2_squared": v.f2_squared, "scale": v.scale}
-    else:  # the other method's scores are None
-        get = v.__getattribute__
-        scores = {k: get(k) for k in keys}
-        if any(x is None for x in scores.values()):
-            scores = {k: x for k, x in scores.items() if x is not None}
-    scores["threshold"] = threshold
-    return scores
+    # dict displays: a comprehension over the names costs three to five times as much (one
+    # F per call); the tests check that each method's keys are these
+    if keys is _SCORES_TWO:
+        return {"class_i": v.class_i, "class_ii": v.class_ii, "factor_28": v.factor_28,
+                "factor_29": v.factor_29, "det_C": v.det_C, "f1_squared": v.f1_squared,
+                "f2_squared": v.f2_squared, "scale": v.scale, "threshold": threshold}
+    if keys is _SCORES_NEWSAM:
+        return {"shared_score": v.shared_score, "translation": v.translation,
+                "class_i": v.class_i, "class_ii": v.class_ii, "f_squared": v.f_squared,
+                "mu": v.mu, "mu_lo": v.mu_lo, "mu_hi": v.mu_hi, "quad_a": v.quad_a,
+                "quad_b": v.quad_b, "quad_c": v.quad_c, "linear": v.linear,
+                "scale": v.scale, "threshold": threshold}
+    return {"shared_score": v.shared_score, "translation": v.translation,
+            "class_i": v.class_i, "class_ii": v.class_ii, "f_squared": v.f_squared,
+            "linear_score": v.linear_score, "quadratic_score": v.quadratic_score,
+            "scale": v.scale, "threshold": threshold}
 
 
 def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Request,
@@ -147,24 +157,19 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
         return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
                            method=request.method)
     code = int(v.code)
-    if code == RANK1:
-        _raise_rank(code, False)
-    status, config, msg = OUTCOMES[code]
     if code == OK:
-        msg = _summary(v, request.method, solver)
+        status, config, msg = _OK_STATUS, None, _summary(v, request.method, solver, shared)
     else:
+        if code == RANK1:
+            _raise_rank(code, False)
+        status, config, msg = OUTCOMES[code]
         detail = _detail(code, v, request.threshold)
         msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
-    diag = _frozen(Diagnostics, _DIAG_DEFAULTS, {
-        "message": msg, "configuration": config,
-        "singular_values": np.array(v.singular_values, dtype=np.float64),
-        "residual": float(v.residual), "scores": scores})
+    diag = _diagnostics(msg, config, _singular_values(v.singular_values), None,
+                        float(v.residual), scores)
     if shared:
         f = float(v.f) if code == OK else None
-        return _frozen(FocalResult, _FOCAL_DEFAULTS, {
-            "f1": f, "f2": f, "f": f, "status": status, "diagnostics": diag, "F": F,
-            "method": request.method})
+        return _focal(f, f, status, diag, f, None, None, None, None, F, request.method)
     ok = code == OK
-    return _frozen(FocalResult, _FOCAL_DEFAULTS, {
-        "f1": float(v.f1) if ok else None, "f2": float(v.f2) if ok else None,
-        "status": status, "diagnostics": diag, "F": F, "method": request.method})
+    return _focal(float(v.f1) if ok else None, float(v.f2) if ok else None, status, diag,
+                  None, None, None, None, None, F, request.method)

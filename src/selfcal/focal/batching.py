@@ -40,10 +40,10 @@ def _estimate_scale(v: Values) -> Any:
 def _solve_single(inputs: FocalInputs, request: Request) -> Values:
     F9 = inputs.F9
     if F9 is None:  # the entries are the compiled kernel's to check
-        fields = fast.solve_single(inputs.F, inputs.p1, inputs.p2, inputs.scale,
-                                   inputs.auto_scale, request)
-        if fields is not None:
-            return (SharedValues if request.shared_focal else TwoFocalValues)._make(fields)
+        v = fast.solve_single(inputs.F, inputs.p1, inputs.p2, inputs.scale,
+                              inputs.auto_scale, request)
+        if v is not None:
+            return v
         F9 = single_entries(inputs.F)  # invalid (InputError), or power steps or LAPACK
     (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
     s = inputs.scale

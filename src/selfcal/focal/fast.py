@@ -158,21 +158,36 @@ _NO_SV = np.empty((3, 0))
 
 
 def solve_single(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float], s: float,
-                 auto_scale: bool, request: Request) -> tuple | None:
+                 auto_scale: bool, request: Request) -> TwoFocalValues | SharedValues | None:
     """One F through the compiled block code of its method (the batch loop's, for one
-    item): the kernel record's fields in the order of :class:`TwoFocalValues` or
-    :class:`SharedValues`, or None where the Python path must decide (an invalid F, which
-    it rejects with its message, or one that needs power steps or LAPACK)."""
+    item): its kernel record, or None where the Python path must decide (an invalid F,
+    which it rejects with its message, or one that needs power steps or LAPACK)."""
     kernel = _module().ONE[_KEYS[request.shared_focal, request.method]]
-    st, scale, column, sv = kernel(F, p1[0], p1[1], p2[0], p2[1], s, request.threshold,
-                                   auto_scale)
-    if st != 0.0:
+    out = kernel(F, p1[0], p1[1], p2[0], p2[1], s, request.threshold, auto_scale)
+    v = out.tolist()  # scale, status, code, the float values, far, the method's scores, sv
+    if v[1] != 0.0:
         return None
-    v = column.tolist()  # status, code, the float values, far, the method's scores
+    # the record's fields from the list: a list built once and one tuple (a namedtuple's
+    # own __new__, with its 14 to 20 arguments, costs twice as much here)
     if not request.shared_focal:
-        return (int(v[1]), *v[2:2 + _TWO], v[2 + _TWO] != 0.0, scale, sv)
-    head = (int(v[1]), *v[2:2 + _SHARED], v[2 + _SHARED] != 0.0, scale, sv)
-    extra = v[3 + _SHARED:]
+        rec = v[2:4 + _TWO]  # code, the float values, far
+        rec[0] = int(rec[0])
+        rec[-1] = rec[-1] != 0.0
+        rec += (v[0], out[-3:])
+        return TwoFocalValues._make(rec)
+    rec = v[2:4 + _SHARED]
+    rec[0] = int(rec[0])
+    rec[-1] = rec[-1] != 0.0
+    rec += (v[0], out[-3:])
+    extra = v[4 + _SHARED:-3]
     if request.method == "newsam":
-        return (*head, *extra[:-1], extra[-1] != 0.0, None, None)
-    return (*head, None, None, None, None, None, None, None, *extra)
+        extra[-1] = extra[-1] != 0.0  # "linear"
+        rec += extra
+        rec += (None, None)
+    else:
+        rec += _NO_NEWSAM_SCORES
+        rec += extra
+    return SharedValues._make(rec)
+
+
+_NO_NEWSAM_SCORES = (None,) * len(NEWSAM_SCORES)
