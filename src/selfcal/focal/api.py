@@ -14,11 +14,10 @@ from typing import Any
 
 from ..results import FocalResult
 from ..validation import choice
-from . import fast
-from .assembly import build_result
-from .batching import solve
+from .assembly import build_result, single_result
+from .batching import solve, solve_one
 from .classify import SHARED_METHODS, TWO_FOCAL_METHODS, Request
-from .inputs import threshold_value, validate_inputs
+from .inputs import as_F, single_points, threshold_value, validate_inputs
 from .literal import solve_literal
 from .thresholds import DEGENERACY_THRESHOLD, SHARED_THRESHOLD
 
@@ -51,6 +50,23 @@ def _request(shared: bool, method: Any, threshold: Any, default: float) -> Reque
     if threshold is None:
         return request
     return Request(shared, method, threshold_value(threshold, default))
+
+
+_TWO_NAMES = ("principal_point1", "principal_point2")
+_SHARED_NAMES = ("principal_point", "principal_point2")
+
+
+def _solve(F: Any, pp1: Any, pp2: Any, scale: Any, request: Request,
+           names: tuple[str, str]) -> FocalResult:
+    """Validate, solve and assemble: one F through the lean path of
+    :func:`selfcal.focal.batching.solve_one` (its Python around the kernel is most of a
+    call's cost), a batch through the chunked driver."""
+    Fa = as_F(F)
+    if Fa.shape == (3, 3):
+        p1, p2, s, auto = single_points(pp1, pp2, scale, names)
+        return single_result(solve_one(Fa, p1, p2, s, auto, request), Fa, request)
+    inputs = validate_inputs(Fa, pp1, pp2, scale, names)
+    return build_result(solve(inputs, request), inputs.F, request)
 
 
 def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_point2: Any,
@@ -168,10 +184,8 @@ def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_poin
     >>> bool(r), round(r.f1, 6), round(r.f2, 6)
     (True, 700.0, 900.0)
     """
-    inputs = validate_inputs(F, principal_point1, principal_point2, scale,
-                             entries=not fast.single_enabled())
     request = _request(False, method, threshold, DEGENERACY_THRESHOLD)
-    return build_result(solve(inputs, request), inputs.F, request)
+    return _solve(F, principal_point1, principal_point2, scale, request, _TWO_NAMES)
 
 
 def shared_focal_from_fundamental(F: Any, principal_point: Any, method: str = "newsam", *,
@@ -260,12 +274,9 @@ def shared_focal_from_fundamental(F: Any, principal_point: Any, method: str = "n
     >>> bool(one), round(one.f, 6)
     (True, 750.0)
     """
-    second = principal_point2
-    inputs = validate_inputs(F, principal_point, principal_point if second is None else second,
-                             scale, ("principal_point", "principal_point2"),
-                             entries=not fast.single_enabled())
     request = _request(True, method, threshold, SHARED_THRESHOLD)
-    return build_result(solve(inputs, request), inputs.F, request)
+    second = principal_point if principal_point2 is None else principal_point2
+    return _solve(F, principal_point, second, scale, request, _SHARED_NAMES)
 
 
 def focal_lengths_newsam(F: Any, principal_point1: Any, principal_point2: Any, *,

@@ -21,7 +21,7 @@ from .classify import (
 )
 from .outcomes import CONFIGURATION, MESSAGE, OUTCOMES, STATUS, Outcome
 
-__all__ = ["build_result"]
+__all__ = ["build_result", "single_result"]
 
 _SCORES_TWO = ("class_i", "class_ii", "factor_28", "factor_29", "det_C", "f1_squared",
                "f2_squared", "scale")
@@ -134,28 +134,37 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
     """The result of ``request`` for the kernel record ``v`` of ``F`` (batch or single).
 
     Raises InputError for a rank-1 F (no camera pair produces one)."""
+    if F.ndim != 3:  # one F
+        return single_result(v, F, request, solver)
     shared = isinstance(v, SharedValues)
     scores = _scores(v, (_SCORES_NEWSAM if request.method == "newsam" else _SCORES_STURM)
                      if shared else _SCORES_TWO, request.threshold)
-    if F.ndim == 3:
-        code = v.code
-        _raise_rank(code, True)
-        bad = np.flatnonzero(code != OK)
-        est = {}
-        for k in ("f",) if shared else ("f1", "f2"):
-            x = getattr(v, k)
-            x[bad] = np.nan
-            est[k] = x
-        sub = code[bad]
-        n = len(code)
-        diag = Diagnostics(message=_filled(MESSAGE, n, bad, sub), residual=v.residual,
-                           configuration=_filled(CONFIGURATION, n, bad, sub), scores=scores)
-        status = _filled(STATUS, n, bad, sub)
-        if shared:
-            return FocalResult(f1=est["f"], f2=est["f"], f=est["f"], status=status,
-                               diagnostics=diag, F=F, method=request.method)
-        return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
-                           method=request.method)
+    code = v.code
+    _raise_rank(code, True)
+    bad = np.flatnonzero(code != OK)
+    est = {}
+    for k in ("f",) if shared else ("f1", "f2"):
+        x = getattr(v, k)
+        x[bad] = np.nan
+        est[k] = x
+    sub = code[bad]
+    n = len(code)
+    diag = Diagnostics(message=_filled(MESSAGE, n, bad, sub), residual=v.residual,
+                       configuration=_filled(CONFIGURATION, n, bad, sub), scores=scores)
+    status = _filled(STATUS, n, bad, sub)
+    if shared:
+        return FocalResult(f1=est["f"], f2=est["f"], f=est["f"], status=status,
+                           diagnostics=diag, F=F, method=request.method)
+    return FocalResult(f1=est["f1"], f2=est["f2"], status=status, diagnostics=diag, F=F,
+                       method=request.method)
+
+
+def single_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Request,
+                  solver: str = "") -> FocalResult:
+    """The result of ``request`` for the kernel record ``v`` of one F (floats).
+
+    Raises InputError for a rank-1 F."""
+    shared = request.shared_focal
     code = int(v.code)
     if code == OK:
         status, config, msg = _OK_STATUS, None, _summary(v, request.method, solver, shared)
@@ -165,6 +174,8 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
         status, config, msg = OUTCOMES[code]
         detail = _detail(code, v, request.threshold)
         msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
+    scores = _scores(v, (_SCORES_NEWSAM if request.method == "newsam" else _SCORES_STURM)
+                     if shared else _SCORES_TWO, request.threshold)
     diag = _diagnostics(msg, config, _singular_values(v.singular_values), None,
                         float(v.residual), scores)
     if shared:

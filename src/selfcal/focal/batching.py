@@ -1,6 +1,7 @@
-"""The driver: one F on Python floats, a batch ``(N, 3, 3)`` elementwise in chunks of
-:data:`CHUNK` matrices (numpy, no Python loop over N), each chunk validated as it is read
-(:func:`~selfcal.focal.inputs.unit_chunk`,
+"""The driver: one F (:func:`solve_one`: compiled on request, else on Python floats), a
+batch ``(N, 3, 3)`` elementwise in chunks of :data:`CHUNK` matrices (numpy, no Python
+loop over N; compiled from 10^5 matrices when numba is installed), each chunk validated as
+it is read (:func:`~selfcal.focal.inputs.unit_chunk`,
 :func:`~selfcal.focal.inputs.clearly_rank3_conditioned`); with the default scale, one more
 pass at the estimate where it is far from the scale."""
 
@@ -22,7 +23,7 @@ from .inputs import (
     unit_chunk,
 )
 
-__all__ = ["CHUNK", "solve"]
+__all__ = ["CHUNK", "solve", "solve_floats", "solve_one"]
 
 #: Matrices per elementwise pass: the working set stays in the L2 cache.
 CHUNK = 8192
@@ -37,18 +38,27 @@ def _estimate_scale(v: Values) -> Any:
     return np.sqrt(v.f1 * v.f2) if isinstance(v.f1, np.ndarray) else (v.f1 * v.f2) ** 0.5
 
 
-def _solve_single(inputs: FocalInputs, request: Request) -> Values:
-    F9 = inputs.F9
-    if F9 is None:  # the entries are the compiled kernel's to check
-        v = fast.solve_single(inputs.F, inputs.p1, inputs.p2, inputs.scale,
-                              inputs.auto_scale, request)
+def solve_one(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float], s: float,
+              auto_scale: bool, request: Request) -> Values:
+    """The record of one F (a float64 (3, 3) array, entries not yet checked) with validated
+    principal points and scale: compiled where :func:`selfcal.focal.fast.single_enabled`
+    and the kernel decides, else on Python floats."""
+    if fast.single_enabled():  # the kernel checks the entries
+        v = fast.solve_single(F, p1, p2, s, auto_scale, request)
         if v is not None:
             return v
-        F9 = single_entries(inputs.F)  # invalid (InputError), or power steps or LAPACK
-    (p1x, p1y), (p2x, p2y) = inputs.p1, inputs.p2
-    s = inputs.scale
+    # invalid entries (InputError), or the kernel left it (power steps or LAPACK)
+    return solve_floats(single_entries(F), p1, p2, s, auto_scale, request)
+
+
+def solve_floats(F9: list[float], p1: tuple[float, float], p2: tuple[float, float], s: float,
+                 auto_scale: bool, request: Request) -> Values:
+    """The record of one F from its checked, unit-scaled entries, on Python floats; with
+    the default scale (``auto_scale``) solved again at the estimate where it is far."""
+    p1x, p1y = p1
+    p2x, p2y = p2
     v = evaluate(SCALAR, prepare(SCALAR, F9, p1x, p1y, p2x, p2y, s), F9, s, request)
-    if inputs.auto_scale and v.code == OK and v.far:
+    if auto_scale and v.code == OK and v.far:
         s = _estimate_scale(v)
         again = evaluate(SCALAR, prepare(SCALAR, F9, p1x, p1y, p2x, p2y, s), F9, s, request)
         if again.code == OK:
@@ -129,7 +139,9 @@ def solve(inputs: FocalInputs, request: Request) -> Values:
     """Estimates, scores and outcome codes for validated ``inputs`` (floats for one F, arrays
     of shape (N,) for a batch)."""
     if not inputs.batch:
-        return _solve_single(inputs, request)
+        assert inputs.F9 is not None  # validate_inputs checked the entries
+        return solve_floats(inputs.F9, inputs.p1, inputs.p2, inputs.scale, inputs.auto_scale,
+                            request)
     F, p1, p2 = inputs.F, inputs.p1, inputs.p2
     compiled = fast.enabled(F.shape[0])  # the re-solve below too, whatever its size
     v, pending = _solve_chunks(F, p1, p2, inputs.scale, request, compiled, inputs.auto_scale)

@@ -14,8 +14,9 @@ from ..errors import InputError
 from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, require_finite
 from ._svd import Decomposition
 
-__all__ = ["FocalInputs", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
-           "single_entries", "threshold_value", "unit_chunk", "validate_inputs"]
+__all__ = ["FocalInputs", "as_F", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
+           "single_entries", "single_points", "threshold_value", "unit_chunk",
+           "validate_inputs"]
 
 _RANK3_LIMIT2 = NOT_RANK_TWO ** 2
 _FLOAT64 = np.dtype(np.float64)
@@ -27,7 +28,7 @@ class FocalInputs(NamedTuple):
     ``F`` the float64 array as given (``(3, 3)`` or ``(N, 3, 3)``; a batch is validated and
     unit-scaled chunk by chunk in :mod:`selfcal.focal.batching`); ``F9`` for a single F its
     nine entries divided by the largest magnitude (checked finite and not clearly rank 3;
-    None when they are left to the compiled kernel);
+    None for a batch);
     ``p1``, ``p2`` the principal points (``(x, y)`` floats for a single F, else arrays of
     shape (2,) or (N, 2)); ``scale`` in pixels; ``auto_scale`` when it was the default.
     """
@@ -170,26 +171,36 @@ def single_entries(F: np.ndarray) -> list[float]:
     return _single_F(F)
 
 
+def single_points(principal_point1: object, principal_point2: object, scale: object,
+                  names: tuple[str, str]) -> tuple[tuple[float, float], tuple[float, float],
+                                                    float, bool]:
+    """The principal points of one F as floats, its scale (default: half the sum of their
+    distances from the origin, 1 if that is 0) and whether it is the default."""
+    p1 = _point_floats(principal_point1, names[0])
+    p2 = _point_floats(principal_point2, names[1])
+    if scale is None:
+        d = _half_diagonal(p1[0], p1[1], p2[0], p2[1])
+        return p1, p2, d if d > 0 else 1.0, True
+    return p1, p2, _explicit_scale(scale, None), False
+
+
+def as_F(F: object) -> np.ndarray:
+    """F as a float64 array (no copy when it is one already; as_float_array costs ~1 us)."""
+    if type(F) is np.ndarray and F.dtype is _FLOAT64:
+        return F
+    return as_float_array(F, "F")
+
+
 def validate_inputs(F: object, principal_point1: object, principal_point2: object,
                     scale: object, names: tuple[str, str] = ("principal_point1",
-                                                             "principal_point2"),
-                    entries: bool = True) -> FocalInputs:
-    """Check F's shape, the principal points and the scale; for a single F also its
-    entries unless ``entries`` is False (the compiled kernel checks them, and
-    :func:`single_entries` where it does not decide), a batch's by chunk
-    (:func:`unit_chunk`)."""
-    # a float64 array needs no conversion (as_float_array costs ~1 us, a third of one F's)
-    Fa = F if type(F) is np.ndarray and F.dtype is _FLOAT64 else as_float_array(F, "F")
+                                                             "principal_point2")
+                    ) -> FocalInputs:
+    """Check F's shape, the principal points and the scale, and a single F's entries (a
+    batch's are checked by chunk, :func:`unit_chunk`)."""
+    Fa = as_F(F)
     if Fa.shape == (3, 3):
-        F9 = _single_F(Fa) if entries else None
-        p1 = _point_floats(principal_point1, names[0])
-        p2 = _point_floats(principal_point2, names[1])
-        if scale is None:
-            d = _half_diagonal(*p1, *p2)
-            s: Any = d if d > 0 else 1.0
-        else:
-            s = _explicit_scale(scale, None)
-        return FocalInputs(Fa, F9, p1, p2, s, scale is None)
+        p1, p2, s, auto = single_points(principal_point1, principal_point2, scale, names)
+        return FocalInputs(Fa, _single_F(Fa), p1, p2, s, auto)
     if Fa.ndim != 3 or Fa.shape[1:] != (3, 3):
         raise InputError(f"F: expected an array of shape (3, 3) or (N, 3, 3), got shape "
                          f"{Fa.shape}")
