@@ -36,11 +36,12 @@ def _distorted_tracks(scene: Scene, camera: Camera, noise: float, seed: int) -> 
     return Tracks.from_views(views, np.array(vis))
 
 
-def _orbit(noise: float, seed: int, views: int = 10) -> tuple[Tracks, Camera]:
+def _orbit(noise: float, seed: int, views: int = 10,
+           radial: tuple[float, float] = (K1, K2)) -> tuple[Tracks, Camera]:
     scene = orbital_motion(views, 30.0, rng=seed, num_points=200, focal=500.0,
                            elevation_deg=25.0, radius=6.0)
     K = scene.Ks[0]
-    cam = Camera("RADIAL", 500.0, K[0, 2], K[1, 2], (K1, K2))
+    cam = Camera("RADIAL", 500.0, K[0, 2], K[1, 2], radial)
     return _distorted_tracks(scene, cam, noise, seed), cam
 
 
@@ -60,6 +61,29 @@ def test_a_distorted_orbit_is_calibrated_with_its_radial_terms():
     pin = calibrate_views(tracks, SIZE, principal_point=pp,
                           options=MultiViewOptions(profile=False))
     assert not pin or abs(pin.f / 500.0 - 1) > abs(res.f / 500.0 - 1)
+
+
+@pytest.mark.parametrize("radial, want", [((-0.25, 0.0), "SIMPLE_RADIAL"),
+                                          ((0.0, 0.0), "SIMPLE_PINHOLE")])
+def test_auto_keeps_the_radial_terms_the_views_determine(radial: tuple[float, float],
+                                                         want: str) -> None:
+    """camera_model "auto": reconstructed with RADIAL, then k2 dropped where the lens has
+    none, and k1 too where it has neither; the result names the model, its terms and the
+    selection's notes. (Where k2 is real but these 200 points do not determine it, as on
+    the wide-angle orbit above, k2 = -0.17 +- 0.46, it is dropped too: the refinement tests
+    cover a determined k2 being kept.)"""
+    tracks, cam = _orbit(0.5, 3, radial=radial)
+    res = calibrate_views(tracks, SIZE, principal_point=(cam.cx, cam.cy),
+                          options=MultiViewOptions(camera_model="auto", profile=False))
+    assert res, res.reason
+    notes = res.diagnostics.scores["camera_model_selection"]
+    assert res.camera_model == want, notes
+    assert [n["model"] for n in notes] == ["RADIAL", "SIMPLE_RADIAL"]
+    assert not notes[0]["kept"] and notes[1]["kept"] == (want == "SIMPLE_RADIAL")
+    assert len(res.distortion) == (1 if want == "SIMPLE_RADIAL" else 0)
+    if res.distortion:
+        assert abs(res.distortion[0] - radial[0]) < 0.1 * abs(radial[0])
+    assert abs(res.f / 500.0 - 1) < 0.01 and want in res.reason
 
 
 def test_a_noise_free_distorted_orbit_is_exact():

@@ -8,7 +8,7 @@ import pytest
 
 from selfcal import CalibrationOptions, InputError
 from selfcal.datasets.io import colmap_camera, write_opencv_camera
-from selfcal.refinement import refine_calibration, select_camera_model
+from selfcal.refinement import reduce_camera_model, refine_calibration, select_camera_model
 from selfcal.refinement._bundle import Problem, intrinsics_model
 from selfcal.simulation.motions import look_at
 from selfcal.tracks import Tracks
@@ -116,6 +116,35 @@ def test_auto_keeps_a_strong_k1():
     assert abs(cal.K[0, 0] / 600.0 - 1) < 0.01
     forced, _, _ = select_camera_model(tracks, pinhole, "SIMPLE_RADIAL")
     assert forced == "SIMPLE_RADIAL"
+
+
+@pytest.mark.parametrize("k1, k2, want", [(-0.3, 0.09, "RADIAL"), (-0.25, 0.0, "SIMPLE_RADIAL"),
+                                           (0.0, 0.0, "SIMPLE_PINHOLE")])
+def test_reduce_drops_the_terms_the_views_do_not_determine(k1: float, k2: float,
+                                                           want: str) -> None:
+    """From a RADIAL adjustment downwards: k2 = 0 is dropped, k1 = k2 = 0 both, a real k2
+    kept; the kept calibration is the adjustment of that model (its terms near the truth,
+    f within 1 %), and each step is noted with the criterion's numbers."""
+    tracks, K, poses = _distorted_tracks(k1, k2, 0.5, 7, views=6, n=100)
+    radial = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1k2")
+    assert radial, radial.diagnostics.message
+    name, cal, notes = reduce_camera_model(tracks, radial, "RADIAL")
+    assert name == want, notes
+    assert [n["model"] for n in notes] == ["RADIAL", "SIMPLE_RADIAL", "SIMPLE_PINHOLE"][
+        :len(notes)]
+    assert notes[-1]["kept"] == (want != "SIMPLE_PINHOLE")
+    assert all(not n["kept"] for n in notes[:-1])
+    for n in notes:
+        term = "k2" if n["model"] == "RADIAL" else "k1"
+        assert n["kept"] == (abs(n[term]) > 3 * n[f"{term}_std"]
+                             and n["chi2_drop"] > n["bic_penalty"])
+    assert (cal is radial) == (want == "RADIAL")
+    assert len(cal.distortion) == {"RADIAL": 2, "SIMPLE_RADIAL": 1, "SIMPLE_PINHOLE": 0}[want]
+    if cal.distortion:
+        assert abs(cal.distortion[0] - k1) < 0.05
+    assert abs(cal.K[0, 0] / 600.0 - 1) < 0.01
+    with pytest.raises(InputError, match="camera_model"):
+        reduce_camera_model(tracks, radial, "auto")
 
 
 def test_an_unknown_camera_model_is_an_input_error():

@@ -11,6 +11,7 @@ or multi-modal profile).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,6 +25,7 @@ from ..refinement import (
     CAMERA_MODELS,
     FocalProfile,
     focal_profile,
+    reduce_camera_model,
     refine_calibration,
     register_views,
     undistorted_tracks,
@@ -76,9 +78,12 @@ class MultiViewOptions:
     profile : bool
         Compute the profile likelihood of f (it decides the critical motions; without it the
         covariance of the optimum alone does).
-    camera_model : {"SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL"}
+    camera_model : {"SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL", "auto"}
         The model of every bundle adjustment: one f, and the radial terms k1 (and k2) on the
-        normalized radius, shared by the views (COLMAP's names).
+        normalized radius, shared by the views (COLMAP's names). ``"auto"``: the views are
+        reconstructed with RADIAL, then k2 and k1 are dropped while the data do not determine
+        them (:func:`selfcal.refinement.reduce_camera_model`); the result names the model
+        kept.
     sweep_distortion : tuple of float
         With a radial camera model, each focal hypothesis is tried with each of these
         starting distortions, as the division model's ``lambda`` (``n = u / (1 + lambda
@@ -100,8 +105,13 @@ class MultiViewOptions:
     camera_model: str = "SIMPLE_PINHOLE"
     sweep_distortion: tuple[float, ...] = (0.0, -0.15, -0.3)
 
+    @property
+    def reconstruction_model(self) -> str:
+        """The camera model the views are reconstructed with (``"auto"``: RADIAL)."""
+        return "RADIAL" if self.camera_model == "auto" else self.camera_model
+
     def __post_init__(self) -> None:
-        choice(self.camera_model, "camera_model", tuple(CAMERA_MODELS))
+        choice(self.camera_model, "camera_model", (*CAMERA_MODELS, "auto"))
         lams = tuple(float(v) for v in self.sweep_distortion)
         if not lams or not all(-1.0 < v < 1.0 for v in lams):
             raise InputError(f"sweep_distortion: expected values in (-1, 1), got {lams}")
@@ -144,7 +154,8 @@ class ViewsCalibration(ResultBase):
     rms_error : float or None
     num_tracks : int
     camera_model : str
-        The camera model of the bundle adjustment (``options.camera_model``).
+        The camera model of the final bundle adjustment (``options.camera_model``, or the
+        one ``"auto"`` kept; ``diagnostics.scores["camera_model_selection"]`` says why).
     distortion, distortion_std : tuple of float
         Its radial terms (k1, k2 on the normalized radius) and their standard deviations;
         empty for the pinhole.
@@ -274,7 +285,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
     only move f and the poses near the optimum), then the full adjustment from the best
     round; when :data:`SETTLED_FRACTION` of the views register at once, the full adjustment
     directly."""
-    model = CAMERA_MODELS[opts.camera_model]
+    model = CAMERA_MODELS[opts.reconstruction_model]
     f = f0
     radial = _from_division(lam0, model)
     camera = Camera("DIVISION", f0, pp[0], pp[1], (lam0,)) if radial else None
@@ -336,7 +347,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
         f, radial = float(cal.K[0, 0]), cal.distortion
         if radial:
             try:
-                camera = Camera(opts.camera_model, f, pp[0], pp[1], radial)
+                camera = Camera(opts.reconstruction_model, f, pp[0], pp[1], radial)
             except InputError:  # a diverged radial term: no better start than the last
                 break
     if best is None:
@@ -458,7 +469,15 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                                 unregistered=worst.unregistered, hypotheses=summaries,
                                 diagnostics=Diagnostics(message=reason, scores=notes))
     best = min(good, key=lambda r: r.cost)
-    return _decide(best, tracks, pp, opts, summaries, notes, pp_std)
+    model = opts.reconstruction_model
+    if opts.camera_model == "auto":
+        assert best.cal and best.tracks is not None
+        model, cal, selection = reduce_camera_model(
+            best.tracks, best.cal, model, motion="general",
+            max_iterations=opts.bundle_max_iterations)
+        notes["camera_model_selection"] = selection
+        best = dataclasses.replace(best, cal=cal)
+    return _decide(best, tracks, pp, opts, summaries, notes, pp_std, model)
 
 
 def _settled(recs: list[_Reconstruction], num_views: int) -> bool:
@@ -488,7 +507,7 @@ def _distinct(hyps: list[tuple[float, str]]) -> list[tuple[float, str]]:
 
 
 def _pp_sensitivity(best: _Reconstruction, pp: tuple[float, float], delta: float,
-                    opts: MultiViewOptions) -> float:
+                    opts: MultiViewOptions, camera_model: str) -> float:
     """How far f moves (px, x and y in quadrature) when the best reconstruction is
     re-adjusted with the principal point moved by ``delta`` px in x, and in y."""
     cal = best.cal
@@ -500,7 +519,7 @@ def _pp_sensitivity(best: _Reconstruction, pp: tuple[float, float], delta: float
     for dx, dy in ((delta, 0.0), (0.0, delta)):
         moved = refine_calibration(best.tracks, {**init, "K": intrinsics(best.f, (pp[0] + dx,
                                                                                   pp[1] + dy))},
-                                   model=CAMERA_MODELS[opts.camera_model], motion="general",
+                                   model=CAMERA_MODELS[camera_model], motion="general",
                                    max_iterations=opts.bundle_max_iterations)
         if not moved:
             return float("inf")
@@ -510,8 +529,10 @@ def _pp_sensitivity(best: _Reconstruction, pp: tuple[float, float], delta: float
 
 def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
             opts: MultiViewOptions, summaries: tuple[dict[str, Any], ...],
-            notes: dict[str, Any], pp_std: float | None = None) -> ViewsCalibration:
-    """Accept the best reconstruction's f when its profile (or covariance) pins it."""
+            notes: dict[str, Any], pp_std: float | None, camera_model: str
+            ) -> ViewsCalibration:
+    """Accept the best reconstruction's f (its ``camera_model``) when its profile (or
+    covariance) pins it."""
     cal = best.cal
     assert cal and best.tracks is not None
     f = float(cal.K[0, 0])
@@ -524,7 +545,7 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
     common = dict(principal_point=pp, registered=views, unregistered=best.unregistered,
                   poses=tuple(cal.poses), profile=prof, motion=motion, hypotheses=summaries,
                   rms_error=cal.rms_error, num_tracks=int(best.tracks.num_points),
-                  camera_model=opts.camera_model, distortion=radial, distortion_std=radial_std)
+                  camera_model=camera_model, distortion=radial, distortion_std=radial_std)
     scores = {**notes, "bundle_std": sd, "registered": views}
     if prof is not None:
         scores.update(profile_std=prof.f_std, profile_interval=prof.interval,
@@ -532,14 +553,14 @@ def _decide(best: _Reconstruction, tracks: Tracks, pp: tuple[float, float],
     std = max(sd, prof.f_std) if prof is not None and np.isfinite(prof.f_std) else sd
     moved_fails = False
     if pp_std is not None:
-        sens = _pp_sensitivity(best, pp, pp_std, opts)
+        sens = _pp_sensitivity(best, pp, pp_std, opts, camera_model)
         scores["principal_point_sensitivity"] = sens
         moved_fails = not np.isfinite(sens)
         std = float(np.hypot(std, sens))
     lens = "".join(f", {k} = {v:.3g} +- {e:.2g}" for k, v, e in zip(("k1", "k2"), radial,
                                                                      radial_std))
     what = (f"{len(views)} of {tracks.num_views} views registered, {best.tracks.num_points} "
-            f"tracks, RMS {cal.rms_error:.2f} px, {opts.camera_model}{lens}")
+            f"tracks, RMS {cal.rms_error:.2f} px, {camera_model}{lens}")
     why = ""
     if prof is not None and prof.flat:
         why = "the profile of f is flat"

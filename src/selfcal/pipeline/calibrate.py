@@ -121,7 +121,10 @@ class CalibrationOptions:
         COLMAP's names. ``"auto"`` keeps the radial distortion terms the views determine
         (:func:`selfcal.refinement.select_camera_model`), from three views on (two views do
         not separate the distortion from f); a name forces that model. Applies to the bundle
-        adjustment of a shared focal length with pairs that inform K.
+        adjustment of a shared focal length with pairs that inform K, and to all the views
+        reconstructed together when the pairs' focal lengths disagree (a RADIAL
+        reconstruction whose terms the data do not determine are then dropped,
+        :func:`selfcal.refinement.reduce_camera_model`).
     """
 
     shared_focal: bool = True
@@ -530,12 +533,12 @@ def _calibrate(paths: Any, opts: CalibrationOptions, progress: bool | None,
         # most often because of a strong lens distortion, which all the views together with
         # radial terms may determine
         common["scores"] = out.diagnostics.scores
-        model = "RADIAL" if opts.camera_model == "auto" else opts.camera_model
         rescue = _calibrate_multiview(pairs, features, pp, prior, opts, common, t_start,
-                                      camera_model=model)
+                                      camera_model=opts.camera_model)
         if rescue is not None and rescue:
             return rescue
         why = "nothing to reconstruct" if rescue is None else rescue.reason
+        model = "radial (auto)" if opts.camera_model == "auto" else opts.camera_model
         reason = f"{out.reason}; all the views with a {model} camera did not determine K " \
                  f"either ({why})"
         return dataclasses.replace(out, reason=reason, diagnostics=dataclasses.replace(
@@ -556,9 +559,10 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
                          camera_model: str = "SIMPLE_PINHOLE") -> ImageCalibration | None:
     """K from all the views (:func:`selfcal.multiview.calibrate_views`) when the pairs alone
     cannot tell; None when there is nothing to reconstruct from (the pairs' own reasons are
-    then reported). With a radial ``camera_model`` (the pairs' focal lengths disagreed, the
-    sign of a lens distortion) the sensitivity to an assumed principal point comes from
-    re-adjusting the reconstruction, since the pairs' distorted F cannot tell it."""
+    then reported). With a radial ``camera_model`` or ``"auto"`` (the pairs' focal lengths
+    disagreed, the sign of a lens distortion; ``"auto"`` keeps the radial terms the views
+    determine) the sensitivity to an assumed principal point comes from re-adjusting the
+    reconstruction, since the pairs' distorted F cannot tell it."""
     timings = common["timings"]
     scores = common["scores"]
     size = common["image_size"]
@@ -620,7 +624,9 @@ def _calibrate_multiview(pairs: list[ImagePair], features: list[Features],
         res.diagnostics.scores.get("principal_point_sensitivity", 0.0) if radial else sens)
     method = "multi-view bundle adjustment (focal hypotheses, profile likelihood)"
     if radial:
-        method += f" ({camera_model} camera)"
+        method += f" ({res.camera_model} camera)"
+        if "camera_model_selection" in res.diagnostics.scores:
+            scores["camera_model_selection"] = res.diagnostics.scores["camera_model_selection"]
     reason = res.reason
     if sens > 0:
         reason += (f"; +- {std:.1f} px with the sensitivity to the principal point assumed at "
