@@ -169,17 +169,14 @@ def solve_single(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float]
         return None
     # the record's fields from the list: a list built once and one tuple (a namedtuple's
     # own __new__, with its 14 to 20 arguments, costs twice as much here)
-    if not request.shared_focal:
-        rec = v[2:4 + _TWO]  # code, the float values, far
-        rec[0] = int(rec[0])
-        rec[-1] = rec[-1] != 0.0
-        rec += (v[0], out[-3:])
-        return TwoFocalValues._make(rec)
-    rec = v[2:4 + _SHARED]
+    n = _SHARED if request.shared_focal else _TWO
+    rec = v[2:4 + n]  # code, the float values, far
     rec[0] = int(rec[0])
     rec[-1] = rec[-1] != 0.0
-    rec += (v[0], out[-3:])
-    extra = v[4 + _SHARED:-3]
+    rec += (v[0], out[-3:])  # the scale, the singular values
+    if not request.shared_focal:
+        return TwoFocalValues._make(rec)
+    extra = v[4 + n:-3]  # the method's scores
     if request.method == "newsam":
         extra[-1] = extra[-1] != 0.0  # "linear"
         rec += extra
