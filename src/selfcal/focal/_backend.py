@@ -1,7 +1,11 @@
 """Arithmetic back ends: the focal kernels are written once and run either on numpy arrays
 (a chunk of a batch, elementwise) or on plain Python floats (a single F, where a numpy call
 per operation would cost ~1 us each). Both follow IEEE semantics: division by zero gives
-+-inf or NaN and the square root of a negative number NaN, never an exception."""
++-inf or NaN and the square root of a negative number NaN, never an exception.
+
+``find``, ``take`` and ``scatter`` let a kernel compute a quantity only for the items of a
+rare mask: on arrays the items are gathered, computed and written back; on floats the
+quantity is computed and selected as :func:`where` would (no branch)."""
 
 from __future__ import annotations
 
@@ -27,6 +31,9 @@ class Backend(NamedTuple):
     copysign: Callable[[Any, Any], Any]
     isfinite: Callable[[Any], Any]
     logical_not: Callable[[Any], Any]
+    find: Callable[[Any], Any]
+    take: Callable[[Any, Any], Any]
+    scatter: Callable[[Any, Any, Any], Any]
     nan: float
     array: bool
 
@@ -60,12 +67,38 @@ def _not(m: Any) -> bool:
     return not m
 
 
+def _find(mask: Any) -> Any:
+    return mask  # one item: its own mask is its "index"
+
+
+def _take(x: Any, idx: Any) -> Any:
+    return x
+
+
+def _scatter(base: Any, idx: Any, values: Any) -> Any:
+    return values if idx else base
+
+
+def _take_array(x: Any, idx: np.ndarray) -> Any:
+    """The items ``idx`` of a chunk quantity (a number is the same for every item)."""
+    return x[idx] if isinstance(x, np.ndarray) and x.ndim else x
+
+
+def _scatter_array(base: np.ndarray, idx: np.ndarray, values: Any) -> np.ndarray:
+    """``base`` with ``values`` at ``idx``, in place: ``base`` must be the caller's own
+    fresh array."""
+    if idx.size:
+        base[idx] = values
+    return base
+
+
 #: Elementwise operations on numpy arrays (call inside ``np.errstate(all="ignore")``).
 NUMPY = Backend(div=np.divide, sqrt=np.sqrt, where=np.where, maximum=np.maximum,
                 copysign=np.copysign, isfinite=np.isfinite, logical_not=np.logical_not,
-                nan=np.nan, array=True)
+                find=np.flatnonzero, take=_take_array, scatter=_scatter_array, nan=np.nan,
+                array=True)
 
 #: The same operations on Python floats.
 SCALAR = Backend(div=_div, sqrt=_sqrt, where=_where, maximum=_maximum,
                  copysign=math.copysign, isfinite=math.isfinite, logical_not=_not,
-                 nan=_NAN, array=False)
+                 find=_find, take=_take, scatter=_scatter, nan=_NAN, array=False)

@@ -99,7 +99,9 @@ def _isfinite(x: float) -> bool:
 # which numba's IEEE division never raises)
 xp = Backend(div=_div, sqrt=_jit(_backend._sqrt), where=_jit(_backend._where),
              maximum=_jit(_backend._maximum), copysign=_copysign, isfinite=_isfinite,
-             logical_not=_jit(_backend._not), nan=math.nan, array=False)
+             logical_not=_jit(_backend._not), find=_jit(_backend._find),
+             take=_jit(_backend._take), scatter=_jit(_backend._scatter), nan=math.nan,
+             array=False)
 
 
 @_jit

@@ -267,12 +267,13 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     zr = xp.where(flat, 1.0, d * cinv)
     zi = xp.where(flat, 0.0, zi * cinv)
     # (cos t, sin t) with (cos 2t, sin 2t) = (zr, zi), t in (-pi/2, pi/2]; each half-angle
-    # formula is used where it is well conditioned (|zr| near 1 loses the other one)
+    # formula is used where it is well conditioned (|zr| near 1 loses the other one): cos t
+    # where zr >= 0, |sin t| elsewhere, both sqrt((1 + |zr|) / 2) (one square root)
     pos = zr >= 0.0
-    cp = xp.sqrt(xp.maximum(0.5 * (1.0 + zr), 0.5))
-    sn = xp.copysign(xp.sqrt(xp.maximum(0.5 * (1.0 - zr), 0.5)), zi)
-    other = xp.div(zi, 2.0 * xp.where(pos, cp, sn))  # sin 2t / (2 cos t) or / (2 sin t)
-    ct = xp.where(pos, cp, other)
+    h = xp.sqrt(0.5 * (1.0 + abs(zr)))
+    sn = xp.copysign(h, zi)
+    other = xp.div(zi, 2.0 * xp.where(pos, h, sn))  # sin 2t / (2 cos t) or / (2 sin t)
+    ct = xp.where(pos, h, other)
     st = xp.where(pos, other, sn)
     # components in (e1, e2): i3 -> (0, e2z); f3 -> (e1 . f3, e2 . f3)
     b2 = e2z

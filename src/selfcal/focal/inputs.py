@@ -57,10 +57,11 @@ def unit_chunk(F9: np.ndarray, F: np.ndarray, out: np.ndarray) -> np.ndarray:
     Returns ``||F9||_F^2`` per matrix, for :func:`clearly_rank3_conditioned`. Raises
     InputError naming the bad entries. ``out`` is the caller's buffer, reused chunk after
     chunk: a fresh (9, m) array per chunk costs more than the arithmetic (page faults)."""
-    top = np.abs(F9, out=out).max(axis=0)  # NaN propagates, inf reaches it
+    np.copyto(out, F9)  # the one strided read (it costs more than the arithmetic)
+    top = np.maximum(out.max(axis=0), -out.min(axis=0))  # NaN propagates, inf reaches it
     if not np.isfinite(top).all():
         require_finite(F, "F")
-    np.divide(F9, np.where(top > 0.0, top, 1.0), out=out)
+    np.divide(out, np.where(top > 0.0, top, 1.0), out=out)
     return np.einsum("ij,ij->j", out, out)
 
 

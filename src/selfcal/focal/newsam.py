@@ -116,10 +116,12 @@ def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     scale; about the rotation angle otherwise."""
     a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
     r2 = rho * rho
-    tl = r2 * r2 * (a11 * a11 + a12 * a12 + a21 * a21 + a22 * a22)
+    r4 = r2 * r2
+    q11, q22, q33, p12 = a11 * a11, a22 * a22, a33 * a33, a12 + a21
+    tl = r4 * (q11 + a12 * a12 + a21 * a21 + q22)
     off = r2 * (a13 * a13 + a23 * a23 + a31 * a31 + a32 * a32)
-    pt = r2 * r2 * (a11 * a11 + a22 * a22 + 0.5 * (a12 + a21) * (a12 + a21)) + a33 * a33
-    return xp.sqrt(xp.div(pt, tl + off + a33 * a33)) * _SQRT2
+    pt = r4 * (q11 + q22 + 0.5 * p12 * p12) + q33
+    return xp.sqrt(xp.div(pt, tl + off + q33)) * _SQRT2
 
 
 def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
@@ -135,10 +137,11 @@ def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     r2 = rho * rho
     b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
     b13, b23, b31, b32 = rho * a13, rho * a23, rho * a31, rho * a32
-    sym = (4.0 * (b11 * b11 + b22 * b22 + a33 * a33) + 2.0 * ((b12 + b21) * (b12 + b21)
-           + (b13 + b31) * (b13 + b31) + (b23 + b32) * (b23 + b32)))
-    norm = (b11 * b11 + b12 * b12 + b13 * b13 + b21 * b21 + b22 * b22 + b23 * b23
-            + b31 * b31 + b32 * b32 + a33 * a33)
+    q11, q22, q33 = b11 * b11, b22 * b22, a33 * a33
+    p12, p13, p23 = b12 + b21, b13 + b31, b23 + b32
+    sym = 4.0 * (q11 + q22 + q33) + 2.0 * (p12 * p12 + p13 * p13 + p23 * p23)
+    norm = (q11 + b12 * b12 + b13 * b13 + b21 * b21 + q22 + b23 * b23
+            + b31 * b31 + b32 * b32 + q33)
     return 0.5 * xp.sqrt(xp.div(sym, norm))
 
 
@@ -263,15 +266,26 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     fin_b = xp.isfinite(mu_b)
     ok_a = fin_a & (mu_a > -1.0)
     ok_b = fin_b & (mu_b > -1.0)
-    res_a = kruppa_residual(xp, pp, mu_a)
-    res_b = kruppa_residual(xp, pp, mu_b)
-    better_b = res_b < res_a
-    # admissible first; among equals, the smaller residual; a NaN root never wins
-    pick_b = xp.where(ok_a == ok_b, fin_b & (better_b | xp.logical_not(fin_a)), ok_b)
-    mu = xp.where(pick_b, mu_b, mu_a)
+    # admissible first: the admissible root where there is one (mu1 < -1 < mu2 in the
+    # paper), its residual only; where both or neither are (rare), the smaller residual,
+    # and a NaN root never wins
+    mu = xp.where(ok_b, mu_b, mu_a)
+    residual = kruppa_residual(xp, pp, mu)
+    idx = xp.find(ok_a == ok_b)
+    t = xp.take
+    m1, r1 = t(mu, idx), t(residual, idx)
+    m2 = t(xp.where(ok_b, mu_a, mu_b), idx)  # the other root
+    r2 = kruppa_residual(xp, PlanePairs(t(pp.s1sq, idx), t(pp.s2sq, idx), t(pp.T, idx),
+                                        t(pp.u1z, idx), t(pp.u2z, idx), t(pp.a1, idx),
+                                        t(pp.a2, idx), t(pp.F33, idx)), m2)
+    # both admissible: m1 is mu_b, which wins on a smaller residual; neither: m2 is mu_b
+    other = xp.where(t(ok_b, idx), xp.logical_not(r1 < r2),
+                     t(fin_b, idx) & ((r2 < r1) | xp.logical_not(t(fin_a, idx))))
+    mu = xp.scatter(mu, idx, xp.where(other, m2, m1))
+    residual = xp.scatter(residual, idx, xp.where(other, r2, r1))
     lo_b = mu_b < mu_a
     return SharedRoots(
-        mu=mu, valid=ok_a | ok_b, residual=xp.where(pick_b, res_b, res_a),
+        mu=mu, valid=ok_a | ok_b, residual=residual,
         derivative=abs(xp.where(lin, b, 2.0 * a * mu + b)), linear=lin,
         mu_lo=xp.where(lo_b, mu_b, mu_a), mu_hi=xp.where(lo_b, mu_a, mu_b), a=a, b=b, c=c)
 

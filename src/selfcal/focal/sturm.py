@@ -84,7 +84,7 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     lin_score = xp.sqrt(xp.div(norm2, pp.T))
     coef = xp.sqrt(norm2 + B1 * B1 + B2 * B2)
 
-    def lin_res(x: Any) -> Any:
+    def lin_res(x: Any, A1: Any, B1: Any, A2: Any, B2: Any, coef: Any) -> Any:
         return xp.div(abs(A1 * x + B1) + abs(A2 * x + B2), coef)
 
     # quadratic: s1^2 (x p1 + u1z^2)(x q1 + v1z^2) = s2^2 (x p2 + u2z^2)(x q2 + v2z^2)
@@ -101,16 +101,20 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     xb = xp.where(lin | xp.logical_not(real), xp.nan, xp.div(c0, q))
     pos_a = xp.isfinite(xa) & (xa > 0.0)
     pos_b = xp.isfinite(xb) & (xb > 0.0)
-    # two positive roots: the one that better satisfies L1, L2; but where s1 ~ s2 (F nearly
-    # essential at this scale, so x = 1 nearly solves Q and the singular basis that L1, L2
-    # depend on is arbitrary) the one nearer x = 1
-    essential = (pp.s1sq - pp.s2sq) <= 1e-6 * pp.T
-    prefer_b = xp.where(essential, abs(xb - 1.0) < abs(xa - 1.0), lin_res(xb) < lin_res(xa))
-    pick_b = pos_b & (xp.logical_not(pos_a) | prefer_b)
-    x_q = xp.where(pick_b, xb, xa)
+    two = pos_a & pos_b
+    # two positive roots (rare; computed for those only): the one that better satisfies L1,
+    # L2; but where s1 ~ s2 (F nearly essential at this scale, so x = 1 nearly solves Q and
+    # the singular basis that L1, L2 depend on is arbitrary) the one nearer x = 1
+    idx = xp.find(two)
+    t = xp.take
+    ta, tb = t(xa, idx), t(xb, idx)
+    essential = (t(pp.s1sq, idx) - t(pp.s2sq, idx)) <= 1e-6 * t(pp.T, idx)
+    tA1, tB1, tA2, tB2, tc = t(A1, idx), t(B1, idx), t(A2, idx), t(B2, idx), t(coef, idx)
+    prefer_b = xp.where(essential, abs(tb - 1.0) < abs(ta - 1.0),
+                        lin_res(tb, tA1, tB1, tA2, tB2, tc) < lin_res(ta, tA1, tB1, tA2, tB2, tc))
+    x_q = xp.scatter(xp.where(pos_b, xb, xa), idx, xp.where(prefer_b, tb, ta))
     q_score = xp.div(x_q * abs(xp.where(lin, c1, 2.0 * c2 * x_q + c1)), pp.T)
     q_ok = (pos_a | pos_b) & (q_score >= threshold)
-    two = pos_a & pos_b
     lin_ok = (lin_score >= threshold) & (x_lin > 0.0) & xp.isfinite(x_lin)
     ambiguous = q_ok & two & xp.logical_not(lin_score >= threshold)
     use_q = q_ok & xp.logical_not(ambiguous)
@@ -122,7 +126,7 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     degenerate = xp.logical_not(valid | ambiguous) & xp.logical_not(
         (q_score >= threshold) | (lin_score >= threshold))
     return SturmSolution(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
-                         score=score, residual=lin_res(fsq), valid=valid,
+                         score=score, residual=lin_res(fsq, A1, B1, A2, B2, coef), valid=valid,
                          ambiguous=ambiguous, degenerate=degenerate)
 
 
