@@ -244,11 +244,12 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     """
     _, _, a13, _, _, a23, _, _, a33 = A
     nx, ny, nz = dec.n
+    find, put = xp.find, xp.scatter
     ww = nx * nx + ny * ny
-    along = ww < 1e-30
-    inv = xp.div(1.0, xp.sqrt(xp.where(along, 1.0, ww)))
-    e1x = xp.where(along, 1.0, ny * inv)
-    e1y = xp.where(along, 0.0, -nx * inv)
+    along = find(ww < 1e-30)  # rare: set item by item
+    inv = xp.div(1.0, xp.sqrt(put(ww, along, 1.0)))
+    e1x = put(ny * inv, along, 1.0)
+    e1y = put(-nx * inv, along, 0.0)
     # e2 = n x e1 (e1z = 0)
     e2x = -nz * e1y
     e2y = nz * e1x
@@ -262,10 +263,10 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     d = 2.0 * M11 - T  # M11 - M22
     zi = 2.0 * M12
     c = xp.sqrt(d * d + zi * zi)  # s1^2 - s2^2
-    flat = c <= 0.0
-    cinv = xp.div(1.0, xp.where(flat, 1.0, c))
-    zr = xp.where(flat, 1.0, d * cinv)
-    zi = xp.where(flat, 0.0, zi * cinv)
+    flat = find(c <= 0.0)  # rare
+    cinv = put(xp.div(1.0, c), flat, 1.0)
+    zr = put(d * cinv, flat, 1.0)
+    zi = put(zi * cinv, flat, 0.0)
     # (cos t, sin t) with (cos 2t, sin 2t) = (zr, zi), t in (-pi/2, pi/2]; each half-angle
     # formula is used where it is well conditioned (|zr| near 1 loses the other one): cos t
     # where zr >= 0, |sin t| elsewhere, both sqrt((1 + |zr|) / 2) (one square root)

@@ -244,8 +244,11 @@ def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: 
     pairs = plane_pairs(xp, A, dec)
     inv_T = xp.div(1.0, pairs.T)  # one division for the four scores over s1^2 + s2^2
     sol = solve_shared_quadratic(xp, pairs)
-    big = xp.maximum(xp.maximum(abs(sol.a), abs(sol.b)), abs(sol.c))
-    score = xp.where(xp.isfinite(sol.mu), sol.derivative, big) * inv_T
+    # no root (rare): the largest coefficient instead of |p'(mu)|
+    t = xp.take
+    idx = xp.find(xp.logical_not(xp.isfinite(sol.mu)))
+    big = xp.maximum(xp.maximum(abs(t(sol.a, idx)), abs(t(sol.b, idx))), abs(t(sol.c, idx)))
+    score = xp.scatter(sol.derivative * inv_T, idx, big * t(inv_T, idx))
     degenerate = xp.logical_not(score >= threshold)
     ambiguous = degenerate & False  # (39) picks one root: never ambiguous
     fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),

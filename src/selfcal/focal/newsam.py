@@ -253,15 +253,20 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     """
     a, b, c = shared_quadratic(pp)
     nan = xp.nan
+    find, t, put = xp.find, xp.take, xp.scatter
     lin = abs(a) <= linear_tol * (abs(b) + abs(c))
     disc = b * b - 4.0 * a * c
-    real = disc >= 0.0
     q = -0.5 * (b + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b))
     r_a = xp.div(q, a)
-    r_b = xp.where(q == 0.0, r_a, xp.div(c, q))
-    r_lin = -xp.div(c, b)
-    mu_a = xp.where(lin, r_lin, xp.where(real, r_a, nan))
-    mu_b = xp.where(lin, nan, xp.where(real, r_b, nan))
+    # the rare cases item by item: q = 0, complex roots (NaN), the linear equation
+    idx = find(q == 0.0)
+    mu_b = put(xp.div(c, q), idx, t(r_a, idx))
+    idx = find(xp.logical_not(disc >= 0.0))
+    mu_a = put(r_a, idx, nan)
+    mu_b = put(mu_b, idx, nan)
+    il = find(lin)
+    mu_a = put(mu_a, il, -xp.div(t(c, il), t(b, il)))
+    mu_b = put(mu_b, il, nan)
     fin_a = xp.isfinite(mu_a)
     fin_b = xp.isfinite(mu_b)
     ok_a = fin_a & (mu_a > -1.0)
@@ -271,22 +276,21 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     # and a NaN root never wins
     mu = xp.where(ok_b, mu_b, mu_a)
     residual = kruppa_residual(xp, pp, mu)
-    idx = xp.find(ok_a == ok_b)
-    t = xp.take
-    m1, r1 = t(mu, idx), t(residual, idx)
-    m2 = t(xp.where(ok_b, mu_a, mu_b), idx)  # the other root
+    idx = find(ok_a == ok_b)
+    m1, r1, okb = t(mu, idx), t(residual, idx), t(ok_b, idx)
+    m2 = xp.where(okb, t(mu_a, idx), t(mu_b, idx))  # the other root
     r2 = kruppa_residual(xp, PlanePairs(t(pp.s1sq, idx), t(pp.s2sq, idx), t(pp.T, idx),
                                         t(pp.u1z, idx), t(pp.u2z, idx), t(pp.a1, idx),
                                         t(pp.a2, idx), t(pp.F33, idx)), m2)
     # both admissible: m1 is mu_b, which wins on a smaller residual; neither: m2 is mu_b
-    other = xp.where(t(ok_b, idx), xp.logical_not(r1 < r2),
+    other = xp.where(okb, xp.logical_not(r1 < r2),
                      t(fin_b, idx) & ((r2 < r1) | xp.logical_not(t(fin_a, idx))))
-    mu = xp.scatter(mu, idx, xp.where(other, m2, m1))
-    residual = xp.scatter(residual, idx, xp.where(other, r2, r1))
+    mu = put(mu, idx, xp.where(other, m2, m1))
+    residual = put(residual, idx, xp.where(other, r2, r1))
     lo_b = mu_b < mu_a
     return SharedRoots(
         mu=mu, valid=ok_a | ok_b, residual=residual,
-        derivative=abs(xp.where(lin, b, 2.0 * a * mu + b)), linear=lin,
+        derivative=abs(put(2.0 * a * mu + b, il, t(b, il))), linear=lin,
         mu_lo=xp.where(lo_b, mu_b, mu_a), mu_hi=xp.where(lo_b, mu_a, mu_b), a=a, b=b, c=c)
 
 
