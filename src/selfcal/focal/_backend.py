@@ -4,8 +4,9 @@ per operation would cost ~1 us each). Both follow IEEE semantics: division by ze
 +-inf or NaN and the square root of a negative number NaN, never an exception.
 
 ``find``, ``take`` and ``scatter`` let a kernel compute a quantity only for the items of a
-rare mask: on arrays the items are gathered, computed and written back; on floats the
-quantity is computed and selected as :func:`where` would (no branch)."""
+rare mask: on arrays the items are gathered, computed and written back (in place: scatter
+into the kernel's own fresh arrays, or a ``copy``); on floats the quantity is computed and
+selected as :func:`where` would (no branch)."""
 
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ class Backend(NamedTuple):
     find: Callable[[Any], Any]
     take: Callable[[Any, Any], Any]
     scatter: Callable[[Any, Any, Any], Any]
+    copy: Callable[[Any], Any]
     nan: float
     array: bool
 
@@ -79,6 +81,10 @@ def _scatter(base: Any, idx: Any, values: Any) -> Any:
     return values if idx else base
 
 
+def _copy(x: Any) -> Any:
+    return x
+
+
 def _take_array(x: Any, idx: np.ndarray) -> Any:
     """The items ``idx`` of a chunk quantity (a number is the same for every item)."""
     return x[idx] if isinstance(x, np.ndarray) and x.ndim else x
@@ -95,10 +101,11 @@ def _scatter_array(base: np.ndarray, idx: np.ndarray, values: Any) -> np.ndarray
 #: Elementwise operations on numpy arrays (call inside ``np.errstate(all="ignore")``).
 NUMPY = Backend(div=np.divide, sqrt=np.sqrt, where=np.where, maximum=np.maximum,
                 copysign=np.copysign, isfinite=np.isfinite, logical_not=np.logical_not,
-                find=np.flatnonzero, take=_take_array, scatter=_scatter_array, nan=np.nan,
-                array=True)
+                find=np.flatnonzero, take=_take_array, scatter=_scatter_array, copy=np.copy,
+                nan=np.nan, array=True)
 
 #: The same operations on Python floats.
 SCALAR = Backend(div=_div, sqrt=_sqrt, where=_where, maximum=_maximum,
                  copysign=math.copysign, isfinite=math.isfinite, logical_not=_not,
-                 find=_find, take=_take, scatter=_scatter, nan=_NAN, array=False)
+                 find=_find, take=_take, scatter=_scatter, copy=_copy, nan=_NAN,
+                 array=False)

@@ -100,8 +100,8 @@ def _isfinite(x: float) -> bool:
 xp = Backend(div=_div, sqrt=_jit(_backend._sqrt), where=_jit(_backend._where),
              maximum=_jit(_backend._maximum), copysign=_copysign, isfinite=_isfinite,
              logical_not=_jit(_backend._not), find=_jit(_backend._find),
-             take=_jit(_backend._take), scatter=_jit(_backend._scatter), nan=math.nan,
-             array=False)
+             take=_jit(_backend._take), scatter=_jit(_backend._scatter),
+             copy=_jit(_backend._copy), nan=math.nan, array=False)
 
 
 @_jit

@@ -80,7 +80,6 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     A2 = s2 * u1z * u2z * (1.0 - v2z * v2z) + s1 * v1z * v2z * (1.0 - u1z * u1z)
     B2 = u1z * v2z * common
     norm2 = A1 * A1 + A2 * A2
-    x_lin = -xp.div(A1 * B1 + A2 * B2, norm2)
     lin_score = xp.sqrt(xp.div(norm2, pp.T))
     coef = xp.sqrt(norm2 + B1 * B1 + B2 * B2)
 
@@ -97,34 +96,40 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     disc = c1 * c1 - 4.0 * c2 * c0
     q = -0.5 * (c1 + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1))
     real = disc >= 0.0
-    xa = xp.where(lin, -xp.div(c0, c1), xp.where(real, xp.div(q, c2), xp.nan))
-    xb = xp.where(lin | xp.logical_not(real), xp.nan, xp.div(c0, q))
+    find, t, put = xp.find, xp.take, xp.scatter
+    # complex roots (NaN) and the linear equation, item by item (rare)
+    inr = find(xp.logical_not(real))
+    il = find(lin)
+    xa = put(put(xp.div(q, c2), inr, xp.nan), il, -xp.div(t(c0, il), t(c1, il)))
+    xb = put(put(xp.div(c0, q), inr, xp.nan), il, xp.nan)
     pos_a = xp.isfinite(xa) & (xa > 0.0)
     pos_b = xp.isfinite(xb) & (xb > 0.0)
     two = pos_a & pos_b
     # two positive roots (rare; computed for those only): the one that better satisfies L1,
     # L2; but where s1 ~ s2 (F nearly essential at this scale, so x = 1 nearly solves Q and
     # the singular basis that L1, L2 depend on is arbitrary) the one nearer x = 1
-    idx = xp.find(two)
-    t = xp.take
+    idx = find(two)
     ta, tb = t(xa, idx), t(xb, idx)
     essential = (t(pp.s1sq, idx) - t(pp.s2sq, idx)) <= 1e-6 * t(pp.T, idx)
     tA1, tB1, tA2, tB2, tc = t(A1, idx), t(B1, idx), t(A2, idx), t(B2, idx), t(coef, idx)
     prefer_b = xp.where(essential, abs(tb - 1.0) < abs(ta - 1.0),
                         lin_res(tb, tA1, tB1, tA2, tB2, tc) < lin_res(ta, tA1, tB1, tA2, tB2, tc))
-    x_q = xp.scatter(xp.where(pos_b, xb, xa), idx, xp.where(prefer_b, tb, ta))
-    q_score = xp.div(x_q * abs(xp.where(lin, c1, 2.0 * c2 * x_q + c1)), pp.T)
+    x_q = put(xp.where(pos_b, xb, xa), idx, xp.where(prefer_b, tb, ta))
+    q_score = xp.div(x_q * abs(put(2.0 * c2 * x_q + c1, il, t(c1, il))), pp.T)
     q_ok = (pos_a | pos_b) & (q_score >= threshold)
-    lin_ok = (lin_score >= threshold) & (x_lin > 0.0) & xp.isfinite(x_lin)
     ambiguous = q_ok & two & xp.logical_not(lin_score >= threshold)
     use_q = q_ok & xp.logical_not(ambiguous)
-    fsq = xp.where(use_q, x_q, x_lin)
-    valid = use_q | lin_ok
-    score = xp.where(use_q, q_score, xp.where(lin_ok, lin_score,
-                                              xp.maximum(xp.where(xp.isfinite(q_score),
-                                                                  q_score, 0.0), lin_score)))
-    degenerate = xp.logical_not(valid | ambiguous) & xp.logical_not(
-        (q_score >= threshold) | (lin_score >= threshold))
+    # the linear solution where the quadratic gives none (rare), for those items only
+    idx = find(xp.logical_not(use_q))
+    x_lin = -xp.div(t(A1, idx) * t(B1, idx) + t(A2, idx) * t(B2, idx), t(norm2, idx))
+    ls, qs = t(lin_score, idx), t(q_score, idx)
+    lin_ok = (ls >= threshold) & (x_lin > 0.0) & xp.isfinite(x_lin)
+    fsq = put(x_q, idx, x_lin)
+    valid = put(use_q, idx, lin_ok)
+    score = put(xp.copy(q_score), idx, xp.where(
+        lin_ok, ls, xp.maximum(xp.where(xp.isfinite(qs), qs, 0.0), ls)))
+    degenerate = put(xp.logical_not(valid), idx, xp.logical_not(lin_ok | t(ambiguous, idx))
+                     & xp.logical_not((qs >= threshold) | (ls >= threshold)))
     return SturmSolution(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
                          score=score, residual=lin_res(fsq, A1, B1, A2, B2, coef), valid=valid,
                          ambiguous=ambiguous, degenerate=degenerate)
