@@ -85,6 +85,10 @@ def _copy(x: Any) -> Any:
     return x
 
 
+def _find_array(mask: np.ndarray) -> np.ndarray:
+    return mask.nonzero()[0]  # flatnonzero without its ravel (a chunk's masks are 1-d)
+
+
 def _take_array(x: Any, idx: np.ndarray) -> Any:
     """The items ``idx`` of a chunk quantity (a number is the same for every item)."""
     return x[idx] if isinstance(x, np.ndarray) and x.ndim else x
@@ -101,7 +105,7 @@ def _scatter_array(base: np.ndarray, idx: np.ndarray, values: Any) -> np.ndarray
 #: Elementwise operations on numpy arrays (call inside ``np.errstate(all="ignore")``).
 NUMPY = Backend(div=np.divide, sqrt=np.sqrt, where=np.where, maximum=np.maximum,
                 copysign=np.copysign, isfinite=np.isfinite, logical_not=np.logical_not,
-                find=np.flatnonzero, take=_take_array, scatter=_scatter_array, copy=np.copy,
+                find=_find_array, take=_take_array, scatter=_scatter_array, copy=np.copy,
                 nan=np.nan, array=True)
 
 #: The same operations on Python floats.

@@ -164,7 +164,8 @@ def rho(xp: Backend, fsq: Any, valid: Any) -> Any:
     upper-left block) is scaled away where the focal length is far above the scale, and a
     noisy translation's pattern is swamped where a (meaningless) estimate is extreme; the
     clamp bounds both effects to a factor 3."""
-    x = xp.where(valid, fsq, 1.0)
+    # no estimate is rare: set item by item (into a copy: fsq is the caller's)
+    x = xp.scatter(xp.copy(fsq), xp.find(xp.logical_not(valid)), 1.0)
     return xp.sqrt(xp.maximum(xp.where(x < 9.0, x, 9.0), 1.0 / 9.0))
 
 
