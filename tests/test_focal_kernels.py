@@ -182,3 +182,97 @@ def test_compiled_path_validates(rng: np.random.Generator,
         G[4, row, col] = bad
         with pytest.raises(InputError, match="finite"):
             selfcal.focal_lengths_from_fundamental(G, c["pp1"], c["pp2"])
+
+
+# Shared-focal results of rank-2 Gaussian matrices (seed 14), pinned: every branch of the two
+# methods' root choice occurs among them (both roots of (39) admissible: 8, 33; neither: 4,
+# 114, 192; complex roots: 128; Sturm's two positive roots: 33, 112; Sturm's linear equation:
+# 114, 192). Rows: (index, status, f_squared, residual, shared_score, translation, mu for newsam /
+# quadratic_score for sturm).
+NAN = float("nan")
+PINNED_SHARED = {
+    "newsam": (
+        (0, "OK", 0.20294323302058356, 0.08291562789637008,
+         0.5186075461620148, 0.7175883028402936, -0.35942678124766686),
+        (4, "IMAGINARY_FOCAL", -2.276285483380526, 0.4179168427156883,
+         0.6412607651613748, 0.7235353597195522, -1.0571105869404993),
+        (8, "OK", 0.3616905461283255, 0.9482993977100471,
+         0.007330031987675113, 0.9001404194012619, 46.07323678237159),
+        (33, "OK", 1.2574883907001027, 0.4222851312517412,
+         0.544577521526592, 0.7637614741101449, -0.896619323914694),
+        (112, "OK", 0.0443488705672057, 0.09408122147995986,
+         0.057284863388746034, 0.6027259796538859, 1.9313035109428485),
+        (114, "IMAGINARY_FOCAL", -17.51376386909654, 0.7178971659316641,
+         0.8919174624578623, 0.7173759661850514, -1.0074227333982382),
+        (128, "IMAGINARY_FOCAL", NAN, NAN,
+         0.24188611566384408, 0.4758394977744124, NAN),
+        (192, "IMAGINARY_FOCAL", -0.025078750227235148, 1.796860331426933,
+         0.7027842256751347, 0.5780494545412347, -6.1836713880112715),
+    ),
+    "sturm": (
+        (0, "OK", 0.20294323302058365, 1.3854240413168568,
+         0.8095991698999292, 0.7175883028402936, 0.8095991698999292),
+        (4, "IMAGINARY_FOCAL", -0.24194156102780134, 1.1722941140169123,
+         0.053107262913743056, 0.7235353597195522, -11.228404390756431),
+        (8, "OK", 17.025944719845747, 16.892833013841138,
+         23.53658991316132, 0.8966914485360911, 23.53658991316132),
+        (33, "OK", 0.129999999999998, 2.4644661693650196,
+         63.68690759619252, 0.6312769059548943, 63.68690759619252),
+        (112, "OK", 0.007626206741386384, 0.4956482763491818,
+         0.003360509318112705, 0.5787801548874238, 0.003360509318112705),
+        (114, "OK", 0.000109080876310696, 0.012248288655955564,
+         0.15856735064313593, 0.7122469989351379, -120.16024483239255),
+        (128, "IMAGINARY_FOCAL", -0.08030828111070906, 0.1865252868577258,
+         0.06664241209500599, 0.4758394977744124, NAN),
+        (192, "OK", 0.004302983585685332, 1.0353224289029126,
+         0.09396789009354313, 0.8167341747279515, -37.10222201360516),
+    ),
+}
+#: OK items, the sum of their f and the sum of every finite residual.
+PINNED_SUMS = {"newsam": (278, 344.73013184408626, 326.50252701625584),
+               "sturm": (278, 438.45080677841855, 3397.6611700953044)}
+
+
+def _pinned_batch() -> np.ndarray:
+    G = np.random.default_rng(14).normal(size=(400, 3, 3))
+    U, s, Vt = np.linalg.svd(G)
+    s[:, 2] = 0.0
+    return U @ (s[:, :, None] * Vt)
+
+
+@pytest.mark.parametrize("method", ["newsam", "sturm"])
+@pytest.mark.parametrize("path", ["numpy", "floats", "compiled"])
+def test_shared_results_are_pinned(method: str, path: str,
+                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The shared-focal estimates and scores stay what they were, to rounding, on every
+    back end (a faster kernel must not change a result)."""
+    if path == "compiled":
+        if not fast.available():
+            pytest.skip("numba is not installed")
+        monkeypatch.setenv("SELFCAL_NUMBA", "1")
+        monkeypatch.setattr(fast, "MIN_BATCH", 1)
+    else:
+        monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    G, pp = _pinned_batch(), (0.3, -0.2)
+    key = "mu" if method == "newsam" else "quadratic_score"
+    batch = selfcal.shared_focal_from_fundamental(G, pp, method)
+    for i, status, fsq, residual, score, translation, extra in PINNED_SHARED[method]:
+        if path == "floats":
+            r = selfcal.shared_focal_from_fundamental(G[i], pp, method)
+            got = (r.status.value, r.diagnostics["f_squared"], r.diagnostics.residual)
+            d = r.diagnostics
+        else:
+            d = batch.diagnostics
+            got = (batch.status[i].value, d["f_squared"][i], d.residual[i])
+            d = {k: d[k][i] for k in ("shared_score", "translation", key)}
+        assert got[0] == status, i
+        np.testing.assert_allclose(
+            [got[1], got[2], d["shared_score"], d["translation"], d[key]],
+            [fsq, residual, score, translation, extra], rtol=IDENTICAL, atol=0,
+            equal_nan=True, err_msg=str(i))
+    if path != "floats":
+        n_ok, f_sum, residual_sum = PINNED_SUMS[method]
+        assert np.count_nonzero(batch.ok) == n_ok
+        np.testing.assert_allclose(
+            [np.sum(batch.f[batch.ok]), np.nansum(batch.diagnostics.residual)],
+            [f_sum, residual_sum], rtol=IDENTICAL, atol=0)
