@@ -48,7 +48,7 @@ _SHARED = SHARED_ROWS + 2
 for _fn in (conditioning.condition, conditioning.prepare, conditioning.rank_residual,
             conditioning.singular_values,
             _svd.decompose, _svd.residual_squared, _svd.needs_exact_u3, _svd.plane_pairs,
-            newsam.degeneracy_factors, newsam.two_focal_closed_form,
+            newsam.degeneracy_factors, newsam.factors_of_pairs, newsam.two_focal_closed_form,
             newsam.translation_score, newsam.skew_score, newsam.shared_quadratic,
             newsam.kruppa_residual, newsam.solve_shared_quadratic,
             bougnoux.bougnoux_closed_form, sturm.sturm_closed_form, classify.rho,

@@ -75,6 +75,7 @@ class PlanePairs(NamedTuple):
     a1: Any
     a2: Any
     F33: Any
+    nf3: Any
 
 
 def decompose(xp: Backend, A: tuple) -> Decomposition:
@@ -235,8 +236,9 @@ def select(dec: Decomposition, idx: np.ndarray) -> Decomposition:
 
 
 def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
-    """The in-plane singular pairs of a conditioned F: ``s1^2 >= s2^2``, ``u1z, u2z``
-    (``u_k . i3``), ``a1, a2`` (``u_k . f3 = s_k v_k . i3``) and the rank-2 ``F33``.
+    """The in-plane singular pairs of a conditioned F: ``s1^2 >= s2^2`` (``T`` their sum),
+    ``u1z, u2z`` (``u_k . i3``), ``a1, a2`` (``u_k . f3 = s_k v_k . i3``), the rank-2 ``F33``
+    and ``nf3 = u3 . f3``.
 
     ``u1, u2`` are the eigenvectors of ``M`` (module docstring) in the basis
     ``e1 = u3 x i3 / |u3 x i3|``, ``e2 = u3 x e1`` of ``u3^perp`` (``e1 = (1, 0, 0)`` when u3 is
@@ -282,4 +284,5 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     a2 = e2x * a13 + e2y * a23 + e2z * a33
     nf3 = nx * a13 + ny * a23 + nz * a33
     return PlanePairs(s1sq=0.5 * (T + c), s2sq=0.5 * (T - c), T=T, u1z=st * b2, u2z=ct * b2,
-                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz)
+                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz,
+                      nf3=nf3)

@@ -19,6 +19,7 @@ from .conditioning import Conditioned, rank_residual, singular_values
 from .newsam import (
     Factors,
     degeneracy_factors,
+    factors_of_pairs,
     skew_score,
     solve_shared_quadratic,
     translation_score,
@@ -241,8 +242,8 @@ def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: 
                        threshold: float) -> tuple:
     """The arithmetic of (39): ``(fix, pure, degenerate, ambiguous, values, extra)``,
     ``extra`` the scores of :data:`NEWSAM_SCORES`."""
-    fac = degeneracy_factors(xp, A, dec)
     pairs = plane_pairs(xp, A, dec)
+    fac = factors_of_pairs(xp, A, dec, pairs.nf3, pairs.F33, pairs.T)
     inv_T = xp.div(1.0, pairs.T)  # one division for the four scores over s1^2 + s2^2
     sol = solve_shared_quadratic(xp, pairs)
     # no root (rare): the largest coefficient instead of |p'(mu)|
@@ -262,8 +263,9 @@ def shared_sturm_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: A
                       threshold: float) -> tuple:
     """As :func:`shared_newsam_core` for Sturm's equations (``extra``:
     :data:`STURM_SCORES`)."""
-    fac = degeneracy_factors(xp, A, dec)
-    st = sturm_closed_form(xp, plane_pairs(xp, A, dec), threshold)
+    pairs = plane_pairs(xp, A, dec)
+    fac = factors_of_pairs(xp, A, dec, pairs.nf3, pairs.F33, pairs.T)
+    st = sturm_closed_form(xp, pairs, threshold)
     fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, st.fsq, st.valid, st.score,
                                      st.degenerate, st.ambiguous, st.residual)
     return fix, pure, st.degenerate, st.ambiguous, values, (st.linear_score,

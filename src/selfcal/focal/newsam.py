@@ -48,7 +48,8 @@ from ._svd import Decomposition, PlanePairs, plane_pairs
 from .conditioning import prepare_array
 from .thresholds import LINEAR_TOL
 
-__all__ = ["Factors", "SharedRoots", "degeneracy_factors", "newsam_focal_squared",
+__all__ = ["Factors", "SharedRoots", "degeneracy_factors", "factors_of_pairs",
+           "newsam_focal_squared",
            "newsam_linear_system", "newsam_shared_focal_squared", "shared_quadratic",
            "skew_score", "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
 
@@ -101,9 +102,16 @@ def degeneracy_factors(xp: Backend, A: tuple, dec: Decomposition) -> Factors:
     _, _, a13, _, _, a23, _, _, a33 = A
     nx, ny, nz = dec.n
     nf3 = nx * a13 + ny * a23 + nz * a33
-    D28 = a33 - nf3 * nz
+    return factors_of_pairs(xp, A, dec, nf3, a33 - nf3 * nz, dec.trS - dec.lam3)
+
+
+def factors_of_pairs(xp: Backend, A: tuple, dec: Decomposition, nf3: Any, D28: Any, T: Any
+                     ) -> Factors:
+    """:func:`degeneracy_factors` given ``nf3 = u3 . f3``, ``D28`` and ``T = s1^2 + s2^2``,
+    which :func:`selfcal.focal._svd.plane_pairs` also computes (``nf3``, ``F33``, ``T``)."""
+    _, _, a13, _, _, a23, _, _, _ = A
+    nx, ny, _ = dec.n
     D29 = nx * a23 - ny * a13
-    T = dec.trS - dec.lam3
     inv = xp.div(_SQRT2, xp.sqrt(T))
     return Factors(D28, D29, nf3, T, abs(D28) * inv, abs(D29) * inv)
 
@@ -281,7 +289,7 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     m2 = xp.where(okb, t(mu_a, idx), t(mu_b, idx))  # the other root
     r2 = kruppa_residual(xp, PlanePairs(t(pp.s1sq, idx), t(pp.s2sq, idx), t(pp.T, idx),
                                         t(pp.u1z, idx), t(pp.u2z, idx), t(pp.a1, idx),
-                                        t(pp.a2, idx), t(pp.F33, idx)), m2)
+                                        t(pp.a2, idx), t(pp.F33, idx), t(pp.nf3, idx)), m2)
     # both admissible: m1 is mu_b, which wins on a smaller residual; neither: m2 is mu_b
     other = xp.where(okb, xp.logical_not(r1 < r2),
                      t(fin_b, idx) & ((r2 < r1) | xp.logical_not(t(fin_a, idx))))
