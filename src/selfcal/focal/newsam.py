@@ -49,9 +49,9 @@ from .conditioning import prepare_array
 from .thresholds import LINEAR_TOL
 
 __all__ = ["Factors", "SharedRoots", "degeneracy_factors", "factors_of_pairs",
-           "newsam_focal_squared",
-           "newsam_linear_system", "newsam_shared_focal_squared", "shared_quadratic",
-           "skew_score", "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
+           "newsam_focal_squared", "newsam_linear_system", "newsam_shared_focal_squared",
+           "shared_quadratic", "shared_quadratic_terms", "skew_score", "solve_shared_quadratic",
+           "translation_score", "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -217,14 +217,23 @@ def shared_quadratic(pp: PlanePairs) -> tuple[Any, Any, Any]:
     ``c = s1^2 - s2^2``, ``b = (u1z^2 + v1z^2) s1^2 - (u2z^2 + v2z^2) s2^2``,
     ``a = (u1z v1z s1 - u2z v2z s2) F33``, with ``s_k v_kz = u_k . f3``.
     """
-    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
-    b = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1 - pp.s2sq * pp.u2z * pp.u2z - pp.a2 * pp.a2
-    c = pp.s1sq - pp.s2sq
+    a, b, c, _, _ = shared_quadratic_terms(pp)
     return a, b, c
 
 
-def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
-    """Relative residual of the off-diagonal entries of (36) at ``mu``.
+def shared_quadratic_terms(pp: PlanePairs) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`shared_quadratic` and the mu-coefficients of the diagonal of (36) it is the
+    difference of, ``p1 = s1^2 u1z^2 + (u1 . f3)^2`` and ``p2`` (for
+    :func:`kruppa_residual`)."""
+    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
+    p1 = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1
+    q2, a22 = pp.s2sq * pp.u2z * pp.u2z, pp.a2 * pp.a2
+    return a, p1 - q2 - a22, pp.s1sq - pp.s2sq, p1, q2 + a22
+
+
+def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any, p1: Any, p2: Any) -> Any:
+    """Relative residual of the off-diagonal entries of (36) at ``mu`` (``p1, p2`` from
+    :func:`shared_quadratic_terms`).
 
     With ``X = F W F^T W``, ``W = I + mu i3 i3^T``, (36) says ``u_i^T X u_j = lambda delta_ij``
     for i, j in {1, 2}; (39) is the diagonal difference. The residual is
@@ -234,10 +243,9 @@ def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
     aa = pp.a1 * pp.a2
     e12 = mu * (pp.s1sq * uu + aa + mu * pp.a1 * pp.u2z * pp.F33)
     e21 = mu * (pp.s2sq * uu + aa + mu * pp.u1z * pp.a2 * pp.F33)
-    d11 = pp.s1sq + mu * (pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1) + (
-        mu * mu * pp.u1z * pp.a1 * pp.F33)
-    d22 = pp.s2sq + mu * (pp.s2sq * pp.u2z * pp.u2z + pp.a2 * pp.a2) + (
-        mu * mu * pp.u2z * pp.a2 * pp.F33)
+    mm = mu * mu
+    d11 = pp.s1sq + mu * p1 + (mm * pp.u1z * pp.a1 * pp.F33)
+    d22 = pp.s2sq + mu * p2 + (mm * pp.u2z * pp.a2 * pp.F33)
     return xp.div(abs(e12) + abs(e21), abs(d11) + abs(d22))
 
 
@@ -259,7 +267,7 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     NaN where absent), ``residual``, ``derivative = |p'(mu)|`` (``|b|`` when linear),
     ``linear`` and the coefficients.
     """
-    a, b, c = shared_quadratic(pp)
+    a, b, c, p1, p2 = shared_quadratic_terms(pp)
     nan = xp.nan
     find, t, put = xp.find, xp.take, xp.scatter
     lin = abs(a) <= linear_tol * (abs(b) + abs(c))
@@ -283,13 +291,14 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     # paper), its residual only; where both or neither are (rare), the smaller residual,
     # and a NaN root never wins
     mu = xp.where(ok_b, mu_b, mu_a)
-    residual = kruppa_residual(xp, pp, mu)
+    residual = kruppa_residual(xp, pp, mu, p1, p2)
     idx = find(ok_a == ok_b)
     m1, r1, okb = t(mu, idx), t(residual, idx), t(ok_b, idx)
     m2 = xp.where(okb, t(mu_a, idx), t(mu_b, idx))  # the other root
     r2 = kruppa_residual(xp, PlanePairs(t(pp.s1sq, idx), t(pp.s2sq, idx), t(pp.T, idx),
                                         t(pp.u1z, idx), t(pp.u2z, idx), t(pp.a1, idx),
-                                        t(pp.a2, idx), t(pp.F33, idx), t(pp.nf3, idx)), m2)
+                                        t(pp.a2, idx), t(pp.F33, idx), t(pp.nf3, idx)),
+                        m2, t(p1, idx), t(p2, idx))
     # both admissible: m1 is mu_b, which wins on a smaller residual; neither: m2 is mu_b
     other = xp.where(okb, xp.logical_not(r1 < r2),
                      t(fin_b, idx) & ((r2 < r1) | xp.logical_not(t(fin_a, idx))))
