@@ -48,8 +48,9 @@ _SHARED = SHARED_ROWS + 2
 for _fn in (conditioning.condition, conditioning.prepare, conditioning.rank_residual,
             conditioning.singular_values,
             _svd.decompose, _svd.residual_squared, _svd.needs_exact_u3, _svd.plane_pairs,
-            newsam.degeneracy_factors, newsam.two_focal_closed_form,
+            newsam.degeneracy_factors, newsam.factors_of_pairs, newsam.two_focal_closed_form,
             newsam.translation_score, newsam.skew_score, newsam.shared_quadratic,
+            newsam.shared_quadratic_terms,
             newsam.kruppa_residual, newsam.solve_shared_quadratic,
             bougnoux.bougnoux_closed_form, sturm.sturm_closed_form, classify.rho,
             classify.shared_tail, classify.two_focal_core, classify.shared_newsam_core,
@@ -99,7 +100,9 @@ def _isfinite(x: float) -> bool:
 # which numba's IEEE division never raises)
 xp = Backend(div=_div, sqrt=_jit(_backend._sqrt), where=_jit(_backend._where),
              maximum=_jit(_backend._maximum), copysign=_copysign, isfinite=_isfinite,
-             logical_not=_jit(_backend._not), nan=math.nan, array=False)
+             logical_not=_jit(_backend._not), find=_jit(_backend._find),
+             take=_jit(_backend._take), scatter=_jit(_backend._scatter),
+             copy=_jit(_backend._copy), nan=math.nan, array=False)
 
 
 @_jit

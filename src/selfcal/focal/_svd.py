@@ -75,6 +75,7 @@ class PlanePairs(NamedTuple):
     a1: Any
     a2: Any
     F33: Any
+    nf3: Any
 
 
 def decompose(xp: Backend, A: tuple) -> Decomposition:
@@ -235,8 +236,9 @@ def select(dec: Decomposition, idx: np.ndarray) -> Decomposition:
 
 
 def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
-    """The in-plane singular pairs of a conditioned F: ``s1^2 >= s2^2``, ``u1z, u2z``
-    (``u_k . i3``), ``a1, a2`` (``u_k . f3 = s_k v_k . i3``) and the rank-2 ``F33``.
+    """The in-plane singular pairs of a conditioned F: ``s1^2 >= s2^2`` (``T`` their sum),
+    ``u1z, u2z`` (``u_k . i3``), ``a1, a2`` (``u_k . f3 = s_k v_k . i3``), the rank-2 ``F33``
+    and ``nf3 = u3 . f3``.
 
     ``u1, u2`` are the eigenvectors of ``M`` (module docstring) in the basis
     ``e1 = u3 x i3 / |u3 x i3|``, ``e2 = u3 x e1`` of ``u3^perp`` (``e1 = (1, 0, 0)`` when u3 is
@@ -244,11 +246,12 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     """
     _, _, a13, _, _, a23, _, _, a33 = A
     nx, ny, nz = dec.n
+    find, put = xp.find, xp.scatter
     ww = nx * nx + ny * ny
-    along = ww < 1e-30
-    inv = xp.div(1.0, xp.sqrt(xp.where(along, 1.0, ww)))
-    e1x = xp.where(along, 1.0, ny * inv)
-    e1y = xp.where(along, 0.0, -nx * inv)
+    along = find(ww < 1e-30)  # rare: set item by item
+    inv = xp.div(1.0, xp.sqrt(put(ww, along, 1.0)))
+    e1x = put(ny * inv, along, 1.0)
+    e1y = put(-nx * inv, along, 0.0)
     # e2 = n x e1 (e1z = 0)
     e2x = -nz * e1y
     e2y = nz * e1x
@@ -262,17 +265,18 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     d = 2.0 * M11 - T  # M11 - M22
     zi = 2.0 * M12
     c = xp.sqrt(d * d + zi * zi)  # s1^2 - s2^2
-    flat = c <= 0.0
-    cinv = xp.div(1.0, xp.where(flat, 1.0, c))
-    zr = xp.where(flat, 1.0, d * cinv)
-    zi = xp.where(flat, 0.0, zi * cinv)
+    flat = find(c <= 0.0)  # rare
+    cinv = put(xp.div(1.0, c), flat, 1.0)
+    zr = put(d * cinv, flat, 1.0)
+    zi = put(zi * cinv, flat, 0.0)
     # (cos t, sin t) with (cos 2t, sin 2t) = (zr, zi), t in (-pi/2, pi/2]; each half-angle
-    # formula is used where it is well conditioned (|zr| near 1 loses the other one)
+    # formula is used where it is well conditioned (|zr| near 1 loses the other one): cos t
+    # where zr >= 0, |sin t| elsewhere, both sqrt((1 + |zr|) / 2) (one square root)
     pos = zr >= 0.0
-    cp = xp.sqrt(xp.maximum(0.5 * (1.0 + zr), 0.5))
-    sn = xp.copysign(xp.sqrt(xp.maximum(0.5 * (1.0 - zr), 0.5)), zi)
-    other = xp.div(zi, 2.0 * xp.where(pos, cp, sn))  # sin 2t / (2 cos t) or / (2 sin t)
-    ct = xp.where(pos, cp, other)
+    h = xp.sqrt(0.5 * (1.0 + abs(zr)))
+    sn = xp.copysign(h, zi)
+    other = xp.div(zi, 2.0 * xp.where(pos, h, sn))  # sin 2t / (2 cos t) or / (2 sin t)
+    ct = xp.where(pos, h, other)
     st = xp.where(pos, other, sn)
     # components in (e1, e2): i3 -> (0, e2z); f3 -> (e1 . f3, e2 . f3)
     b2 = e2z
@@ -280,4 +284,5 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     a2 = e2x * a13 + e2y * a23 + e2z * a33
     nf3 = nx * a13 + ny * a23 + nz * a33
     return PlanePairs(s1sq=0.5 * (T + c), s2sq=0.5 * (T - c), T=T, u1z=st * b2, u2z=ct * b2,
-                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz)
+                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz,
+                      nf3=nf3)

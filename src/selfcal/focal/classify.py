@@ -19,6 +19,7 @@ from .conditioning import Conditioned, rank_residual, singular_values
 from .newsam import (
     Factors,
     degeneracy_factors,
+    factors_of_pairs,
     skew_score,
     solve_shared_quadratic,
     translation_score,
@@ -164,7 +165,8 @@ def rho(xp: Backend, fsq: Any, valid: Any) -> Any:
     upper-left block) is scaled away where the focal length is far above the scale, and a
     noisy translation's pattern is swamped where a (meaningless) estimate is extreme; the
     clamp bounds both effects to a factor 3."""
-    x = xp.where(valid, fsq, 1.0)
+    # no estimate is rare: set item by item (into a copy: fsq is the caller's)
+    x = xp.scatter(xp.copy(fsq), xp.find(xp.logical_not(valid)), 1.0)
     return xp.sqrt(xp.maximum(xp.where(x < 9.0, x, 9.0), 1.0 / 9.0))
 
 
@@ -240,12 +242,15 @@ def shared_newsam_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: 
                        threshold: float) -> tuple:
     """The arithmetic of (39): ``(fix, pure, degenerate, ambiguous, values, extra)``,
     ``extra`` the scores of :data:`NEWSAM_SCORES`."""
-    fac = degeneracy_factors(xp, A, dec)
     pairs = plane_pairs(xp, A, dec)
+    fac = factors_of_pairs(xp, A, dec, pairs.nf3, pairs.F33, pairs.T)
     inv_T = xp.div(1.0, pairs.T)  # one division for the four scores over s1^2 + s2^2
     sol = solve_shared_quadratic(xp, pairs)
-    big = xp.maximum(xp.maximum(abs(sol.a), abs(sol.b)), abs(sol.c))
-    score = xp.where(xp.isfinite(sol.mu), sol.derivative, big) * inv_T
+    # no root (rare): the largest coefficient instead of |p'(mu)|
+    t = xp.take
+    idx = xp.find(xp.logical_not(xp.isfinite(sol.mu)))
+    big = xp.maximum(xp.maximum(abs(t(sol.a, idx)), abs(t(sol.b, idx))), abs(t(sol.c, idx)))
+    score = xp.scatter(sol.derivative * inv_T, idx, big * t(inv_T, idx))
     degenerate = xp.logical_not(score >= threshold)
     ambiguous = degenerate & False  # (39) picks one root: never ambiguous
     fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, xp.div(1.0, 1.0 + sol.mu),
@@ -258,8 +263,9 @@ def shared_sturm_core(xp: Backend, A: tuple, dec: Decomposition, flat: Any, s: A
                       threshold: float) -> tuple:
     """As :func:`shared_newsam_core` for Sturm's equations (``extra``:
     :data:`STURM_SCORES`)."""
-    fac = degeneracy_factors(xp, A, dec)
-    st = sturm_closed_form(xp, plane_pairs(xp, A, dec), threshold)
+    pairs = plane_pairs(xp, A, dec)
+    fac = factors_of_pairs(xp, A, dec, pairs.nf3, pairs.F33, pairs.T)
+    st = sturm_closed_form(xp, pairs, threshold)
     fix, pure, values = shared_tail(xp, A, dec, flat, fac, s, st.fsq, st.valid, st.score,
                                      st.degenerate, st.ambiguous, st.residual)
     return fix, pure, st.degenerate, st.ambiguous, values, (st.linear_score,

@@ -48,9 +48,10 @@ from ._svd import Decomposition, PlanePairs, plane_pairs
 from .conditioning import prepare_array
 from .thresholds import LINEAR_TOL
 
-__all__ = ["Factors", "SharedRoots", "degeneracy_factors", "newsam_focal_squared",
-           "newsam_linear_system", "newsam_shared_focal_squared", "shared_quadratic",
-           "skew_score", "solve_shared_quadratic", "translation_score", "two_focal_closed_form"]
+__all__ = ["Factors", "SharedRoots", "degeneracy_factors", "factors_of_pairs",
+           "newsam_focal_squared", "newsam_linear_system", "newsam_shared_focal_squared",
+           "shared_quadratic", "shared_quadratic_terms", "skew_score", "solve_shared_quadratic",
+           "translation_score", "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -101,9 +102,16 @@ def degeneracy_factors(xp: Backend, A: tuple, dec: Decomposition) -> Factors:
     _, _, a13, _, _, a23, _, _, a33 = A
     nx, ny, nz = dec.n
     nf3 = nx * a13 + ny * a23 + nz * a33
-    D28 = a33 - nf3 * nz
+    return factors_of_pairs(xp, A, dec, nf3, a33 - nf3 * nz, dec.trS - dec.lam3)
+
+
+def factors_of_pairs(xp: Backend, A: tuple, dec: Decomposition, nf3: Any, D28: Any, T: Any
+                     ) -> Factors:
+    """:func:`degeneracy_factors` given ``nf3 = u3 . f3``, ``D28`` and ``T = s1^2 + s2^2``,
+    which :func:`selfcal.focal._svd.plane_pairs` also computes (``nf3``, ``F33``, ``T``)."""
+    _, _, a13, _, _, a23, _, _, _ = A
+    nx, ny, _ = dec.n
     D29 = nx * a23 - ny * a13
-    T = dec.trS - dec.lam3
     inv = xp.div(_SQRT2, xp.sqrt(T))
     return Factors(D28, D29, nf3, T, abs(D28) * inv, abs(D29) * inv)
 
@@ -116,10 +124,12 @@ def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     scale; about the rotation angle otherwise."""
     a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
     r2 = rho * rho
-    tl = r2 * r2 * (a11 * a11 + a12 * a12 + a21 * a21 + a22 * a22)
+    r4 = r2 * r2
+    q11, q22, q33, p12 = a11 * a11, a22 * a22, a33 * a33, a12 + a21
+    tl = r4 * (q11 + a12 * a12 + a21 * a21 + q22)
     off = r2 * (a13 * a13 + a23 * a23 + a31 * a31 + a32 * a32)
-    pt = r2 * r2 * (a11 * a11 + a22 * a22 + 0.5 * (a12 + a21) * (a12 + a21)) + a33 * a33
-    return xp.sqrt(xp.div(pt, tl + off + a33 * a33)) * _SQRT2
+    pt = r4 * (q11 + q22 + 0.5 * p12 * p12) + q33
+    return xp.sqrt(xp.div(pt, tl + off + q33)) * _SQRT2
 
 
 def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
@@ -135,10 +145,11 @@ def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     r2 = rho * rho
     b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
     b13, b23, b31, b32 = rho * a13, rho * a23, rho * a31, rho * a32
-    sym = (4.0 * (b11 * b11 + b22 * b22 + a33 * a33) + 2.0 * ((b12 + b21) * (b12 + b21)
-           + (b13 + b31) * (b13 + b31) + (b23 + b32) * (b23 + b32)))
-    norm = (b11 * b11 + b12 * b12 + b13 * b13 + b21 * b21 + b22 * b22 + b23 * b23
-            + b31 * b31 + b32 * b32 + a33 * a33)
+    q11, q22, q33 = b11 * b11, b22 * b22, a33 * a33
+    p12, p13, p23 = b12 + b21, b13 + b31, b23 + b32
+    sym = 4.0 * (q11 + q22 + q33) + 2.0 * (p12 * p12 + p13 * p13 + p23 * p23)
+    norm = (q11 + b12 * b12 + b13 * b13 + b21 * b21 + q22 + b23 * b23
+            + b31 * b31 + b32 * b32 + q33)
     return 0.5 * xp.sqrt(xp.div(sym, norm))
 
 
@@ -206,14 +217,23 @@ def shared_quadratic(pp: PlanePairs) -> tuple[Any, Any, Any]:
     ``c = s1^2 - s2^2``, ``b = (u1z^2 + v1z^2) s1^2 - (u2z^2 + v2z^2) s2^2``,
     ``a = (u1z v1z s1 - u2z v2z s2) F33``, with ``s_k v_kz = u_k . f3``.
     """
-    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
-    b = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1 - pp.s2sq * pp.u2z * pp.u2z - pp.a2 * pp.a2
-    c = pp.s1sq - pp.s2sq
+    a, b, c, _, _ = shared_quadratic_terms(pp)
     return a, b, c
 
 
-def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
-    """Relative residual of the off-diagonal entries of (36) at ``mu``.
+def shared_quadratic_terms(pp: PlanePairs) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`shared_quadratic` and the mu-coefficients of the diagonal of (36) it is the
+    difference of, ``p1 = s1^2 u1z^2 + (u1 . f3)^2`` and ``p2`` (for
+    :func:`kruppa_residual`)."""
+    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
+    p1 = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1
+    q2, a22 = pp.s2sq * pp.u2z * pp.u2z, pp.a2 * pp.a2
+    return a, p1 - q2 - a22, pp.s1sq - pp.s2sq, p1, q2 + a22
+
+
+def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any, p1: Any, p2: Any) -> Any:
+    """Relative residual of the off-diagonal entries of (36) at ``mu`` (``p1, p2`` from
+    :func:`shared_quadratic_terms`).
 
     With ``X = F W F^T W``, ``W = I + mu i3 i3^T``, (36) says ``u_i^T X u_j = lambda delta_ij``
     for i, j in {1, 2}; (39) is the diagonal difference. The residual is
@@ -223,10 +243,9 @@ def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any) -> Any:
     aa = pp.a1 * pp.a2
     e12 = mu * (pp.s1sq * uu + aa + mu * pp.a1 * pp.u2z * pp.F33)
     e21 = mu * (pp.s2sq * uu + aa + mu * pp.u1z * pp.a2 * pp.F33)
-    d11 = pp.s1sq + mu * (pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1) + (
-        mu * mu * pp.u1z * pp.a1 * pp.F33)
-    d22 = pp.s2sq + mu * (pp.s2sq * pp.u2z * pp.u2z + pp.a2 * pp.a2) + (
-        mu * mu * pp.u2z * pp.a2 * pp.F33)
+    mm = mu * mu
+    d11 = pp.s1sq + mu * p1 + (mm * pp.u1z * pp.a1 * pp.F33)
+    d22 = pp.s2sq + mu * p2 + (mm * pp.u2z * pp.a2 * pp.F33)
     return xp.div(abs(e12) + abs(e21), abs(d11) + abs(d22))
 
 
@@ -248,31 +267,47 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     NaN where absent), ``residual``, ``derivative = |p'(mu)|`` (``|b|`` when linear),
     ``linear`` and the coefficients.
     """
-    a, b, c = shared_quadratic(pp)
+    a, b, c, p1, p2 = shared_quadratic_terms(pp)
     nan = xp.nan
+    find, t, put = xp.find, xp.take, xp.scatter
     lin = abs(a) <= linear_tol * (abs(b) + abs(c))
     disc = b * b - 4.0 * a * c
-    real = disc >= 0.0
     q = -0.5 * (b + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b))
     r_a = xp.div(q, a)
-    r_b = xp.where(q == 0.0, r_a, xp.div(c, q))
-    r_lin = -xp.div(c, b)
-    mu_a = xp.where(lin, r_lin, xp.where(real, r_a, nan))
-    mu_b = xp.where(lin, nan, xp.where(real, r_b, nan))
+    # the rare cases item by item: q = 0, complex roots (NaN), the linear equation
+    idx = find(q == 0.0)
+    mu_b = put(xp.div(c, q), idx, t(r_a, idx))
+    idx = find(xp.logical_not(disc >= 0.0))
+    mu_a = put(r_a, idx, nan)
+    mu_b = put(mu_b, idx, nan)
+    il = find(lin)
+    mu_a = put(mu_a, il, -xp.div(t(c, il), t(b, il)))
+    mu_b = put(mu_b, il, nan)
     fin_a = xp.isfinite(mu_a)
     fin_b = xp.isfinite(mu_b)
     ok_a = fin_a & (mu_a > -1.0)
     ok_b = fin_b & (mu_b > -1.0)
-    res_a = kruppa_residual(xp, pp, mu_a)
-    res_b = kruppa_residual(xp, pp, mu_b)
-    better_b = res_b < res_a
-    # admissible first; among equals, the smaller residual; a NaN root never wins
-    pick_b = xp.where(ok_a == ok_b, fin_b & (better_b | xp.logical_not(fin_a)), ok_b)
-    mu = xp.where(pick_b, mu_b, mu_a)
+    # admissible first: the admissible root where there is one (mu1 < -1 < mu2 in the
+    # paper), its residual only; where both or neither are (rare), the smaller residual,
+    # and a NaN root never wins
+    mu = xp.where(ok_b, mu_b, mu_a)
+    residual = kruppa_residual(xp, pp, mu, p1, p2)
+    idx = find(ok_a == ok_b)
+    m1, r1, okb = t(mu, idx), t(residual, idx), t(ok_b, idx)
+    m2 = xp.where(okb, t(mu_a, idx), t(mu_b, idx))  # the other root
+    r2 = kruppa_residual(xp, PlanePairs(t(pp.s1sq, idx), t(pp.s2sq, idx), t(pp.T, idx),
+                                        t(pp.u1z, idx), t(pp.u2z, idx), t(pp.a1, idx),
+                                        t(pp.a2, idx), t(pp.F33, idx), t(pp.nf3, idx)),
+                        m2, t(p1, idx), t(p2, idx))
+    # both admissible: m1 is mu_b, which wins on a smaller residual; neither: m2 is mu_b
+    other = xp.where(okb, xp.logical_not(r1 < r2),
+                     t(fin_b, idx) & ((r2 < r1) | xp.logical_not(t(fin_a, idx))))
+    mu = put(mu, idx, xp.where(other, m2, m1))
+    residual = put(residual, idx, xp.where(other, r2, r1))
     lo_b = mu_b < mu_a
     return SharedRoots(
-        mu=mu, valid=ok_a | ok_b, residual=xp.where(pick_b, res_b, res_a),
-        derivative=abs(xp.where(lin, b, 2.0 * a * mu + b)), linear=lin,
+        mu=mu, valid=ok_a | ok_b, residual=residual,
+        derivative=abs(put(2.0 * a * mu + b, il, t(b, il))), linear=lin,
         mu_lo=xp.where(lo_b, mu_b, mu_a), mu_hi=xp.where(lo_b, mu_a, mu_b), a=a, b=b, c=c)
 
 
