@@ -253,8 +253,11 @@ def test_result_builder_equals_the_constructor() -> None:
     assert built == ref
     d = tuple(f"v{k}" for k in range(len(dataclasses.fields(Diagnostics))))
     assert assembly._diagnostics(*d) == Diagnostics(*d)
-    with pytest.raises(ValueError):
+    with pytest.raises(TypeError):
         assembly._focal(*values[:-1])  # a field left out
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.f1 = 1.0  # type: ignore[misc]
+    assert type(built) is FocalResult and not hasattr(built, "__dict__")
 
     @dataclasses.dataclass(frozen=True, slots=True)
     class Checked:
@@ -265,6 +268,13 @@ def test_result_builder_equals_the_constructor() -> None:
 
     with pytest.raises(TypeError, match="__post_init__"):
         assembly._builder(Checked)
+
+    @dataclasses.dataclass(frozen=True)
+    class Unslotted:
+        x: float
+
+    with pytest.raises(TypeError, match="slotted"):
+        assembly._builder(Unslotted)
 
 
 def _compare_batches(got: selfcal.FocalResult, ref: selfcal.FocalResult) -> None:

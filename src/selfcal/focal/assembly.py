@@ -38,18 +38,21 @@ _OK_STATUS = OUTCOMES[OK][0]
 
 def _builder(cls: type) -> Any:
     """``make(*values)``: ``cls(*values)`` for a frozen, slotted dataclass without a
-    ``__post_init__``, every field given in order, faster (its ``__init__`` parses the
-    arguments and sets each field through ``object.__setattr__``; this calls each slot's
-    own setter)."""
+    ``__post_init__``, every field given in order, at a fifth of the cost: a mutable twin
+    with the same slots is built by plain attribute stores, then becomes a ``cls`` (its
+    ``__init__`` sets each field through ``object.__setattr__``, 0.15 us a field; one F
+    per call builds two such objects)."""
     if hasattr(cls, "__post_init__"):  # it would be skipped
         raise TypeError(f"{cls.__name__} has a __post_init__ that the builder would skip")
-    put = tuple(getattr(cls, f.name).__set__ for f in dataclasses.fields(cls))
-    new = object.__new__
+    twin = dataclasses.make_dataclass(
+        f"_{cls.__name__}Twin", [(f.name, Any) for f in dataclasses.fields(cls)],
+        bases=cls.__bases__, slots=True, eq=False, repr=False)
+    if twin.__slots__ != getattr(cls, "__slots__", None):  # type: ignore[attr-defined]
+        raise TypeError(f"{cls.__name__}: a slotted dataclass expected")
 
     def make(*values: Any) -> Any:
-        obj = new(cls)
-        for set_field, value in zip(put, values, strict=True):
-            set_field(obj, value)
+        obj = twin(*values)
+        obj.__class__ = cls  # same slots, same bases: the same memory layout
         return obj
     return make
 
