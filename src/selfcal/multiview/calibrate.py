@@ -288,7 +288,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
     model = CAMERA_MODELS[opts.reconstruction_model]
     f = f0
     radial = _from_division(lam0, model)
-    camera = Camera("DIVISION", f0, pp[0], pp[1], (lam0,)) if radial else None
+    camera = Camera("DIVISION", f0, pp[0], pp[1], (lam0,)) if any(radial) else None
     tau = opts.registration_threshold
     quick = max(opts.max_tracks // QUICK_TRACKS_FRACTION, 100)
     best: tuple[np.ndarray, Calibration, dict[int, str]] | None = None

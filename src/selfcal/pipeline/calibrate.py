@@ -122,8 +122,8 @@ class CalibrationOptions:
         (:func:`selfcal.refinement.select_camera_model`), from three views on (two views do
         not separate the distortion from f); a name forces that model. Applies to the bundle
         adjustment of a shared focal length with pairs that inform K, and to all the views
-        reconstructed together when the pairs' focal lengths disagree (a RADIAL
-        reconstruction whose terms the data do not determine are then dropped,
+        reconstructed together when the pairs' focal lengths disagree (reconstructed with
+        RADIAL, then the radial terms the data do not determine are dropped,
         :func:`selfcal.refinement.reduce_camera_model`).
     """
 
