@@ -100,7 +100,7 @@ def _selfcal_fields(truth: float | None, res: Any, seconds: float) -> dict[str, 
     k = getattr(res, "distortion", ()) if ok else ()
     return {"status": str(res.status), "f_est": f, "f_std": std,
             "camera_model": getattr(res, "camera_model", None) if ok else None,
-            "k1": float(k[0]) if k else None,
+            "k1": float(k[0]) if k else None, "k2": float(k[1]) if len(k) > 1 else None,
             "rel_error_pct": None if err is None else 100 * err,
             "error_in_std": None if err is None or not std else abs(f - truth) / std,
             "pairs_used": sum(p.used for p in res.pairs), "pairs": len(res.pairs),
@@ -111,13 +111,14 @@ def _colmap_fields(truth: float | None, col: Any) -> dict[str, Any]:
     """The COLMAP columns of one row: a :class:`colmap_peer.ColmapResult`, or a string saying
     why COLMAP did not run (``"not installed"``, ``"skipped"``, ``"n/a (...)"``)."""
     if isinstance(col, str):
-        return {"colmap_status": col, "colmap_f": None, "colmap_rel_error_pct": None,
-                "colmap_k1": None, "colmap_registered": None, "colmap_seconds": None,
-                "colmap_message": ""}
+        return {"colmap_status": col, "colmap_model": None, "colmap_f": None,
+                "colmap_rel_error_pct": None, "colmap_k1": None, "colmap_k2": None,
+                "colmap_registered": None, "colmap_seconds": None, "colmap_message": ""}
     err = (col.f - truth) / truth if col and truth else None
-    return {"colmap_status": col.status, "colmap_f": col.f,
-            "colmap_rel_error_pct": None if err is None else 100 * err,
-            "colmap_k1": col.k1, "colmap_registered": f"{col.num_registered}/{col.num_images}",
+    return {"colmap_status": col.status, "colmap_model": col.camera_model, "colmap_f": col.f,
+            "colmap_rel_error_pct": None if err is None else 100 * err, "colmap_k1": col.k1,
+            "colmap_k2": col.distortion[1] if len(col.distortion) > 1 else None,
+            "colmap_registered": f"{col.num_registered}/{col.num_images}",
             "colmap_seconds": col.seconds.get("total"),
             "colmap_message": col.message[:160],
             **{f"colmap_{k}_s": v for k, v in col.seconds.items() if k != "total"}}
@@ -130,18 +131,19 @@ def accuracy(root: Path | None, quick: bool, colmap: str) -> tuple[list[dict[str
     ``colmap`` is ``"run"``, ``"not installed"`` or ``"skipped"``. Returns the rows and the
     photos-to-K seconds of both on the 16-view temple ring (issue's time target)."""
     rows = []
-    cache: dict[Any, Any] = {}  # one COLMAP run per (images, principal point, EXIF)
+    cache: dict[Any, Any] = {}  # one COLMAP run per (images, principal point, EXIF, model)
     ring: dict[str, Any] = {}
 
-    def peer(paths, principal_point=None, use_exif=False, na=None):
+    def peer(paths, principal_point=None, use_exif=False, na=None,
+             camera_model="SIMPLE_RADIAL"):
         if colmap != "run":
             return colmap
         if na is not None:
             return f"n/a ({na})"
-        key = (tuple(str(p) for p in paths), principal_point, use_exif)
+        key = (tuple(str(p) for p in paths), principal_point, use_exif, camera_model)
         if key not in cache:
             cache[key] = colmap_peer.run_colmap(paths, principal_point=principal_point,
-                                                use_exif=use_exif)
+                                                use_exif=use_exif, camera_model=camera_model)
         return cache[key]
 
     def run(name, paths, truth, expected, colmap_paths=None, colmap_kw=None, **kw):
@@ -198,6 +200,11 @@ def accuracy(root: Path | None, quick: bool, colmap: str) -> tuple[list[dict[str
         run("Sceaux castle (11, nominal K)", s.images, s.focal, "a few % (nominal)")
         run("Sceaux castle, EXIF prior", s.images, s.focal, "a few % (nominal)",
             colmap_kw={"use_exif": True}, prior_focal="exif")
+        # model for model: the same camera model forced in both (COLMAP's SIMPLE_RADIAL run
+        # is the default row's)
+        for model in ("SIMPLE_RADIAL", "RADIAL"):
+            run(f"Sceaux castle, {model} in both", s.images, s.focal, "a few % (nominal)",
+                colmap_kw={"camera_model": model}, camera_model=model)
     return rows, ring
 
 
@@ -264,7 +271,7 @@ def _uzh_matches(u: Any, pp: tuple[float, float]) -> Any:
 #: the notes table (all are in the JSON).
 ACCURACY_COLUMNS = ["dataset", "expected", "f_true", "status", "f_est", "rel_error_pct",
                     "f_std", "error_in_std", "camera_model", "k1", "pairs_used", "pairs",
-                    "seconds", "colmap_status",
+                    "seconds", "colmap_status", "colmap_model",
                     "colmap_f", "colmap_rel_error_pct", "colmap_k1", "colmap_registered",
                     "colmap_seconds"]
 
