@@ -70,8 +70,10 @@ def _singular_values(sv: Any) -> np.ndarray:
     return np.array(sv, dtype=np.float64)
 
 
-def _raise_rank(code: Any, batch: bool) -> None:
-    bad = np.flatnonzero(code == RANK1) if batch else ([0] if code == RANK1 else [])
+def _raise_rank(code: Any, batch: bool, failed: Any = None) -> None:
+    """Raise for a rank-1 F: one F's ``code``, or a batch's codes at the indices ``failed``
+    (those not OK: rank 1 is among them, so the other items need no look)."""
+    bad = failed[code[failed] == RANK1] if batch else ([0] if code == RANK1 else [])
     if len(bad):
         where = f" at indices {bad[:10].tolist()}" if batch else ""
         more = f" (and {len(bad) - 10} more)" if len(bad) > 10 else ""
@@ -143,8 +145,8 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
     scores = _scores(v, (_SCORES_NEWSAM if request.method == "newsam" else _SCORES_STURM)
                      if shared else _SCORES_TWO, request.threshold)
     code = v.code
-    _raise_rank(code, True)
     bad = np.flatnonzero(code != OK)
+    _raise_rank(code, True, bad)
     est = {}
     for k in ("f",) if shared else ("f1", "f2"):
         x = getattr(v, k)
