@@ -132,7 +132,8 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
                     dtype=bool)
     loop(F.reshape(n, 9), _rows(p1), _rows(p2), S, request.threshold, auto_scale, out, code,
          far, flag, _NO_SV)
-    if code.min() < 0:
+    low = code.min()
+    if low < 0:
         if np.any(code == -2):
             require_finite(F, "F")
         if np.any(code == -3):
@@ -146,7 +147,10 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     again = np.flatnonzero(code == 100)
     if again.size:
         code[again] = OK
-    return fields, np.flatnonzero(code < 0), again
+    return fields, np.flatnonzero(code < 0) if low < 0 else _NONE, again
+
+
+_NONE = np.empty(0, dtype=np.intp)  # no item left to the numpy path (never written)
 
 
 def _rows(p: np.ndarray) -> np.ndarray:
