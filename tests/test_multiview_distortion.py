@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from selfcal import InputError
+from selfcal import InputError, Status
 from selfcal.geometry.camera import Camera
 from selfcal.multiview import MultiViewOptions, calibrate_views
 from selfcal.refinement import focal_profile, refine_calibration
@@ -84,6 +84,33 @@ def test_auto_keeps_the_radial_terms_the_views_determine(radial: tuple[float, fl
     if res.distortion:
         assert abs(res.distortion[0] - radial[0]) < 0.1 * abs(radial[0])
     assert abs(res.f / 500.0 - 1) < 0.01 and want in res.reason
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_narrow_view_leaves_k2_undetermined_and_auto_does_without_it(seed: int) -> None:
+    """f = 4000 px on 640x480 (the corners at r = 0.1), no distortion: the views cannot
+    bound k2. Before, the RADIAL adjustment came back OK with k2 = 29 +- 44 (seed 1), or
+    wandered to k2 = -49 (seed 2) and raised an InputError when restarted from it. Forced
+    RADIAL is now DEGENERATE, naming k2; "auto" reconstructs without k2 and answers."""
+    scene = orbital_motion(10, 30.0, rng=seed, num_points=200, focal=4000.0,
+                           elevation_deg=25.0, radius=6.0)
+    K = scene.Ks[0]
+    cam = Camera("RADIAL", 4000.0, K[0, 2], K[1, 2], (0.0, 0.0))
+    tracks = _distorted_tracks(scene, cam, 0.5, seed)
+    kw = dict(principal_point=(cam.cx, cam.cy), focal_hypotheses=[4000.0])
+    forced = calibrate_views(tracks, SIZE, **kw,
+                             options=MultiViewOptions(camera_model="RADIAL", profile=False))
+    assert forced.status == Status.DEGENERATE
+    assert "k2 of the RADIAL camera model undetermined" in forced.reason
+    auto = calibrate_views(tracks, SIZE, **kw,
+                           options=MultiViewOptions(camera_model="auto", profile=False))
+    assert auto, auto.reason
+    assert auto.camera_model in ("SIMPLE_RADIAL", "SIMPLE_PINHOLE")
+    assert abs(auto.f - 4000.0) < 3 * auto.f_std
+    if seed == 1:  # all ten views registered
+        assert abs(auto.f / 4000.0 - 1) < 0.01
+    first = auto.diagnostics.scores["camera_model_selection"][0]
+    assert first["model"] == "RADIAL" and not first["kept"] and not first["reconstructed"]
 
 
 def test_a_noise_free_distorted_orbit_is_exact():

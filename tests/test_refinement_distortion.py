@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from selfcal import CalibrationOptions, InputError
+from selfcal import CalibrationOptions, InputError, Status
 from selfcal.datasets.io import colmap_camera, write_opencv_camera
 from selfcal.refinement import reduce_camera_model, refine_calibration, select_camera_model
 from selfcal.refinement._bundle import Problem, intrinsics_model
@@ -138,13 +138,67 @@ def test_reduce_drops_the_terms_the_views_do_not_determine(k1: float, k2: float,
         term = "k2" if n["model"] == "RADIAL" else "k1"
         assert n["kept"] == (abs(n[term]) > 3 * n[f"{term}_std"]
                              and n["chi2_drop"] > n["bic_penalty"])
+        # nested least squares on the same inliers (every step here but k1 = -0.25's last):
+        # dropping a term cannot lower the residual sum of squares (with the other model's
+        # degrees of freedom, the drops were -0.34 and -0.84)
+        if not (k1 and n["model"] == "SIMPLE_RADIAL"):
+            assert n["chi2_drop"] > -1e-6, n
     assert (cal is radial) == (want == "RADIAL")
     assert len(cal.distortion) == {"RADIAL": 2, "SIMPLE_RADIAL": 1, "SIMPLE_PINHOLE": 0}[want]
     if cal.distortion:
         assert abs(cal.distortion[0] - k1) < 0.05
+    if want == "RADIAL":
+        assert abs(cal.distortion[1] - k2) < 3 * cal.distortion_std[1]
     assert abs(cal.K[0, 0] / 600.0 - 1) < 0.01
     with pytest.raises(InputError, match="camera_model"):
         reduce_camera_model(tracks, radial, "auto")
+
+
+def test_noise_free_undistorted_views_keep_the_pinhole():
+    """The criterion is judged at the noise floor of determinacy (0.1 px): on the
+    covariance's own sigma (4e-14 px) these noise-free views kept k1 = -1e-15 +- 3e-16."""
+    tracks, K, poses = _distorted_tracks(0.0, 0.0, 0.0, 20, views=6, n=100)
+    radial = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1k2")
+    pinhole = refine_calibration(tracks, {"K": K, "poses": poses}, model="f")
+    assert radial and pinhole
+    name, cal, notes = reduce_camera_model(tracks, radial, "RADIAL")
+    assert name == "SIMPLE_PINHOLE", notes
+    assert abs(cal.K[0, 0] / 600.0 - 1) < 1e-9
+    name, _, notes = select_camera_model(tracks, pinhole)
+    assert name == "SIMPLE_PINHOLE", notes
+
+
+def test_a_radial_term_the_views_do_not_bound_is_not_determined():
+    """A narrow field of view (f = 3000 px on 640x480, the corners at r = 0.13): the RADIAL
+    fit gave k2 = -11 +- 13 with status OK (its std was compared with f in pixels), and a
+    restart from it was an InputError (|k| <= 10). Now it is DEGENERATE and names k2; the
+    model without k2 is determined."""
+    tracks, K, poses = _distorted_tracks(0.0, 0.0, 0.5, 2, views=6, n=100, f=3000.0)
+    cal = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1k2")
+    assert cal.status == Status.DEGENERATE
+    assert cal.diagnostics.scores["undetermined"] == "k2"
+    assert "k2 is not determined" in cal.diagnostics.message
+    simple = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1")
+    assert simple, simple.diagnostics.message
+    assert simple.diagnostics.scores["undetermined"] is None
+    assert abs(simple.K[0, 0] / 3000.0 - 1) < 3 * simple.std["f"] / 3000.0
+
+
+def test_the_selections_refuse_a_calibration_of_another_model():
+    tracks, K, poses = _distorted_tracks(-0.25, 0.0, 0.5, 3, views=6, n=100)
+    pinhole = refine_calibration(tracks, {"K": K, "poses": poses}, model="f")
+    simple = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1")
+    stopped = refine_calibration(tracks, {"K": K, "poses": poses}, model="f+k1k2",
+                                 max_iterations=1)
+    assert pinhole and simple and not stopped
+    with pytest.raises(InputError, match="expected a determined RADIAL adjustment"):
+        reduce_camera_model(tracks, pinhole, "RADIAL")
+    with pytest.raises(InputError, match="its model is 'f\\+k1'"):
+        reduce_camera_model(tracks, simple, "RADIAL")
+    with pytest.raises(InputError, match="NOT_CONVERGED"):
+        reduce_camera_model(tracks, stopped, "RADIAL")
+    with pytest.raises(InputError, match="pinhole: expected a determined SIMPLE_PINHOLE"):
+        select_camera_model(tracks, simple)
 
 
 def test_an_unknown_camera_model_is_an_input_error():

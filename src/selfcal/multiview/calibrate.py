@@ -212,6 +212,7 @@ class _Reconstruction:
     status: Status = Status.TOO_FEW_INLIERS
     R: np.ndarray | None = None  # rotations of the registered views (for naming the motion)
     lam0: float = 0.0  # the starting distortion (division model)
+    undetermined: str | None = None  # the intrinsic a failed bundle adjustment left so
 
     @property
     def f(self) -> float | None:
@@ -295,10 +296,12 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
     failure: _Reconstruction | None = None
 
     def failed(kept: np.ndarray, unregistered: dict[int, str], note: str,
-               status: Status = Status.TOO_FEW_INLIERS,
-               R: np.ndarray | None = None) -> _Reconstruction:
+               status: Status = Status.TOO_FEW_INLIERS, R: np.ndarray | None = None,
+               cal: Calibration | None = None) -> _Reconstruction:
+        which = cal.diagnostics.scores.get("undetermined") if cal is not None else None
         return _Reconstruction(f0, source, None, None, kept, unregistered,
-                               _robust_cost(tracks, None, None, tau), note, status, R, lam0)
+                               _robust_cost(tracks, None, None, tau), note, status, R, lam0,
+                               which)
 
     for _ in range(opts.rounds):
         K = intrinsics(f, pp)
@@ -339,7 +342,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
             # the data do not pin f at this start (or the solve failed): no reconstruction,
             # but its status and motion say why
             failure = failed(kept, reg.unregistered, cal.diagnostics.message, cal.status,
-                             reg.R[kept])
+                             reg.R[kept], cal)
             break
         best = (reg.registered.copy(), cal, reg.unregistered)
         if n == tracks.num_views:
@@ -359,7 +362,7 @@ def _reconstruct(tracks: Tracks, f0: float, source: str, pp: tuple[float, float]
                               cal.distortion)
     if not full:
         return failed(kept, unregistered, full.diagnostics.message, full.status,
-                      np.stack([r for r, _ in cal.poses]))
+                      np.stack([r for r, _ in cal.poses]), full)
     return _Reconstruction(f0, source, full, sub, kept, unregistered,
                            _robust_cost(tracks, sub, full, tau), status=Status.OK,
                            R=np.stack([r for r, _ in full.poses]), lam0=lam0)
@@ -434,20 +437,26 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         hyps.append((as_positive(prior_focal, "prior_focal"), "prior"))
     hyps += [(f, "sweep") for f in sweep_focal_lengths(size, opts.sweep_fov_deg)]
     hyps = _distinct(hyps)
-    recs: list[_Reconstruction] = []
-    lams = opts.sweep_distortion if opts.camera_model != "SIMPLE_PINHOLE" else (0.0,)
-    starts = [(f0, src, lam) for f0, src in hyps for lam in lams]
-    for f0, src, lam in starts:
-        # a start that a previous reconstruction already converged near is not redone
-        if any(r.f is not None and abs(np.log(f0 / r.f)) < 0.05 and abs(r.k1 - lam) < 0.05
-               for r in recs):
-            continue
-        recs.append(_reconstruct(tracks, f0, src, pp, pair_poses_at, opts, gen, lam))
-        if _settled(recs, tracks.num_views):
-            break
-    summaries = tuple(r.summary() for r in recs)
+    model = opts.reconstruction_model
+    recs = _reconstructions(tracks, hyps, pp, pair_poses_at, opts, gen, model)
     good = [r for r in recs if r.cal]
-    notes = {"hypotheses": summaries}
+    dropped: list[dict[str, Any]] = []
+    # "auto": where no RADIAL reconstruction exists because a radial term is not determined
+    # (a narrow field of view), the model without it is reconstructed instead
+    while (not good and opts.camera_model == "auto" and model != "SIMPLE_PINHOLE"
+           and any(r.undetermined in ("k1", "k2") for r in recs)):
+        term = "k2" if model == "RADIAL" else "k1"
+        lower = "SIMPLE_RADIAL" if model == "RADIAL" else "SIMPLE_PINHOLE"
+        why = next(r.note for r in recs if r.undetermined in ("k1", "k2"))
+        dropped.append({"model": model, "kept": False, "reconstructed": False,
+                        "why": f"no reconstruction determines {term}: {why}"})
+        model = lower
+        recs = _reconstructions(tracks, hyps, pp, pair_poses_at, opts, gen, model)
+        good = [r for r in recs if r.cal]
+    summaries = tuple(r.summary() for r in recs)
+    notes: dict[str, Any] = {"hypotheses": summaries}
+    if dropped:
+        notes["camera_model_selection"] = dropped
     if not good:
         undetermined = [r for r in recs if r.status == Status.DEGENERATE and r.R is not None]
         if undetermined:
@@ -455,8 +464,13 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
             assert r.R is not None
             motion = describe_motion(r.R)
             named = "" if motion == SequenceMotion.GENERAL else f"{motion}: "
-            reason = (f"{named}critical motion sequence: from every focal hypothesis the "
-                      f"bundle adjustment leaves f undetermined ({r.note})")
+            if r.undetermined in ("k1", "k2"):  # the lens model, not f: a narrow view?
+                reason = (f"{named}from every focal hypothesis the bundle adjustment leaves "
+                          f"{r.undetermined} of the {model} camera model undetermined "
+                          f"({r.note})")
+            else:
+                reason = (f"{named}critical motion sequence: from every focal hypothesis the "
+                          f"bundle adjustment leaves f undetermined ({r.note})")
             return ViewsCalibration(Status.DEGENERATE, None, None, None, pp,
                                     registered=tuple(int(v) for v in r.views),
                                     unregistered=r.unregistered, motion=motion,
@@ -469,15 +483,33 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
                                 unregistered=worst.unregistered, hypotheses=summaries,
                                 diagnostics=Diagnostics(message=reason, scores=notes))
     best = min(good, key=lambda r: r.cost)
-    model = opts.reconstruction_model
     if opts.camera_model == "auto":
         assert best.cal and best.tracks is not None
         model, cal, selection = reduce_camera_model(
             best.tracks, best.cal, model, motion="general",
             max_iterations=opts.bundle_max_iterations)
-        notes["camera_model_selection"] = selection
+        notes["camera_model_selection"] = dropped + selection
         best = dataclasses.replace(best, cal=cal)
     return _decide(best, tracks, pp, opts, summaries, notes, pp_std, model)
+
+
+def _reconstructions(tracks: Tracks, hyps: list[tuple[float, str]], pp: tuple[float, float],
+                     pair_poses_at: PairPosesAt | None, opts: MultiViewOptions,
+                     gen: np.random.Generator, model: str) -> list[_Reconstruction]:
+    """A reconstruction with the camera ``model`` from each focal hypothesis (and, with a
+    radial model, each starting distortion) until :func:`_settled`."""
+    opts = dataclasses.replace(opts, camera_model=model)
+    recs: list[_Reconstruction] = []
+    lams = opts.sweep_distortion if model != "SIMPLE_PINHOLE" else (0.0,)
+    for f0, src, lam in [(f0, src, lam) for f0, src in hyps for lam in lams]:
+        # a start that a previous reconstruction already converged near is not redone
+        if any(r.f is not None and abs(np.log(f0 / r.f)) < 0.05 and abs(r.k1 - lam) < 0.05
+               for r in recs):
+            continue
+        recs.append(_reconstruct(tracks, f0, src, pp, pair_poses_at, opts, gen, lam))
+        if _settled(recs, tracks.num_views):
+            break
+    return recs
 
 
 def _settled(recs: list[_Reconstruction], num_views: int) -> bool:

@@ -14,7 +14,7 @@ from ..validation import as_count, as_positive, choice
 from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import PairPoses, initialize
-from ._observations import parse_initial, radial_cameras, undistorted_tracks
+from ._observations import MAX_RADIAL, parse_initial, radial_cameras, undistorted_tracks
 
 __all__ = ["LOSSES", "MODELS", "refine_calibration", "tracks_from_views"]
 
@@ -77,16 +77,22 @@ def check_options(model: str, loss: str, loss_scale: float | None,
 
 def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular: bool,
            max_relative_std: float, sigma: float
-           ) -> tuple[bool, dict[str, float], dict[str, float], str]:
-    """``(determined, std, relative_std, reason)`` of refined intrinsics.
+           ) -> tuple[bool, dict[str, float], dict[str, float], str, str | None]:
+    """``(determined, std, relative_std, reason, which)`` of refined intrinsics (``which``:
+    the parameter found undetermined; None when every one is determined, or when the normal
+    equations are singular).
 
-    Every intrinsic is in pixels; its uncertainty is compared with the (mean) focal length.
-    Whether the data determine it is judged at a noise of at least
-    :data:`DETERMINACY_NOISE_FLOOR` px: the covariance ``sigma^2 H^-1`` of noise-free data
-    has ``sigma ~ 0`` and would call any configuration determined, a degenerate one too
-    (identical views, two views of a plane, a class (i) pair for two focal lengths). The
-    reported ``relative_std`` is that of the same floored noise; ``std`` is the
-    covariance's own.
+    The intrinsics in pixels (focal lengths, principal point) are determined when their
+    uncertainty is at most ``max_relative_std`` of the (mean) focal length. The radial
+    terms ``k1, k2`` (of the normalized radius, no unit) are determined when they lie in
+    the range of real lenses that a start may take, ``|k| <= MAX_RADIAL``, and so does
+    their uncertainty: on a narrow field of view k2 can wander to -50 +- 270 while f stays
+    determined, and such a model is not one the data determine. Both are judged at a noise
+    of at least :data:`DETERMINACY_NOISE_FLOOR` px: the covariance ``sigma^2 H^-1`` of
+    noise-free data has ``sigma ~ 0`` and would call any configuration determined, a
+    degenerate one too (identical views, two views of a plane, a class (i) pair for two
+    focal lengths). The reported ``relative_std`` is every parameter's std over the focal
+    length at the same floored noise; ``std`` is the covariance's own.
     """
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     focal = float(np.mean([theta[i] for i, n in enumerate(names) if n.startswith("f")]))
@@ -99,15 +105,30 @@ def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular:
     if singular:
         return False, std_d, rel_d, ("the normal equations are singular in the intrinsics: "
                                      "the configuration does not determine them, or the "
-                                     "solution diverged from its start (see the RMS error)")
+                                     "solution diverged from its start (see the RMS error)"
+                                     ), None
     bad = [n for n, r in rel_d.items() if not np.isfinite(r) or r > max_relative_std]
     if bad:
         worst = max(bad, key=lambda n: rel_d[n])
         return False, std_d, rel_d, (
             f"{worst} is not determined by the data: its standard deviation is "
             f"{rel_d[worst]:.3g} of the focal length (limit {max_relative_std:g}); the "
-            "configuration is (near) degenerate for this model")
-    return True, std_d, rel_d, ""
+            "configuration is (near) degenerate for this model"), worst
+    for i, n in enumerate(names):
+        if n not in _RADIAL_TERMS:
+            continue
+        k, sd = float(theta[i]), float(std[i] * inflate)
+        if not abs(k) <= MAX_RADIAL or not sd <= MAX_RADIAL:
+            return False, std_d, rel_d, (
+                f"{n} is not determined by the data: {n} = {k:.3g} with a standard deviation "
+                f"of {sd:.3g} (a radial term of a real lens stays within +-{MAX_RADIAL:g}, "
+                "and so must its uncertainty); the views do not separate it from f and the "
+                "motion (a narrow field of view?): use a model without it"), n
+    return True, std_d, rel_d, "", None
+
+
+#: The polynomial radial terms, judged by :func:`assess` against MAX_RADIAL.
+_RADIAL_TERMS = ("k1", "k2")
 
 
 def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str, Any],
@@ -125,8 +146,8 @@ def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str
             P = X[:, :3] / X[:, 3:]
         P[~np.isfinite(P)] = np.inf
         points = np.where(out.points_ok[:, None], P, np.nan)
-    determined, std, rel, reason = assess(out.names, out.theta, out.cov_theta, out.singular,
-                                          max_relative_std, out.sigma)
+    determined, std, rel, reason, which = assess(out.names, out.theta, out.cov_theta,
+                                                 out.singular, max_relative_std, out.sigma)
     focal_ok = all(out.theta[i] > 0 for i, n in enumerate(out.names) if n.startswith("f"))
     Ks = tuple(out.Ks)
     K = Ks[0]
@@ -145,6 +166,7 @@ def _pack(out: Outcome, tracks: Tracks, model: str, solver: str, notes: dict[str
         "hessian_condition": out.condition, "solver_message": out.message,
         # why a falsy result is falsy, as values (callers decide on these, not on messages)
         "evaluation_limit": not out.converged, "determined": bool(determined),
+        "undetermined": which,
         "focal_positive": bool(focal_ok), **notes}
     what = (f"{'rotation-only' if out.rotation_only else 'bundle'} adjustment ({solver}) of "
             f"model {model!r} over {tracks.num_views} views, {int(out.points_ok.sum())} points, "
@@ -252,7 +274,8 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         sparse otherwise.
     max_relative_std : float
         Intrinsics whose standard deviation exceeds this fraction of the focal length are
-        reported as not determined (status DEGENERATE).
+        reported as not determined (status DEGENERATE); so are radial terms beyond
+        ``|k| <= 10`` or with a standard deviation above 10 (:func:`assess`).
     max_iterations : int
         Cap on function evaluations of each least-squares solve.
 
@@ -269,9 +292,11 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         n)``), ``dof``, ``inliers`` (M,) over the input observations, ``num_inliers``,
         ``inlier_threshold``, ``loss_scale``, ``iterations`` (function evaluations),
         ``passes``, ``hessian_condition``, ``motion``, ``initialization``, ``rms_error``,
-        ``initial_rms_error``, and the would-be ``K``/``Ks``/``covariance`` also on failure.
+        ``initial_rms_error``, ``determined`` and ``undetermined`` (the parameter that is
+        not, or None), and the would-be ``K``/``Ks``/``covariance`` also on failure.
         Status ``DEGENERATE`` when the data do not determine the intrinsics
-        (``max_relative_std``, singular normal equations), ``TOO_FEW_INLIERS``,
+        (``max_relative_std``, the radial terms' range, singular normal equations),
+        ``TOO_FEW_INLIERS``,
         ``NOT_CONVERGED`` (evaluation limit, non-positive focal length).
 
     Raises

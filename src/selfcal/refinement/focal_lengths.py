@@ -390,8 +390,8 @@ def _finish(out: Outcome, scores: dict[str, Any], init_note: str, shared: bool,
             max_relative_std: float, configuration: Any) -> FocalResult:
     K1, K2 = out.Ks
     Fr = fundamental_from_pose(K1, K2, out.R[1], out.t[1])
-    determined, std, rel, reason = assess(out.names, out.theta, out.cov_theta, out.singular,
-                                          max_relative_std, out.sigma)
+    determined, std, rel, reason, _ = assess(out.names, out.theta, out.cov_theta,
+                                             out.singular, max_relative_std, out.sigma)
     f = (float(out.theta[0]), float(out.theta[0])) if shared else (
         float(out.theta[0]), float(out.theta[1]))
     s = (std[out.names[0]], std[out.names[0]]) if shared else (std["f1"], std["f2"])

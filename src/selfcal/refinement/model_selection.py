@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..results import Calibration
 from ..tracks import Tracks
 from ..validation import choice
-from .calibration import refine_calibration
+from .calibration import DETERMINACY_NOISE_FLOOR, refine_calibration
 
 __all__ = ["CAMERA_MODELS", "RADIAL_SIGNIFICANCE", "reduce_camera_model",
            "select_camera_model"]
@@ -35,9 +35,12 @@ def select_camera_model(tracks: Tracks, pinhole: Calibration, camera_model: str 
     ``m`` residuals).
 
     Returns ``(name, calibration, notes)``: the pinhole itself when nothing is kept.
+
+    Raises InputError when ``pinhole`` is not a determined SIMPLE_PINHOLE adjustment.
     """
     order = list(CAMERA_MODELS)
     wanted = choice(camera_model, "camera_model", ("auto", *order))
+    _check_model(pinhole, order[0], "pinhole")
     targets = order[1:] if wanted == "auto" else [wanted]
     current, name = pinhole, "SIMPLE_PINHOLE"
     notes: list[dict[str, Any]] = []
@@ -62,24 +65,42 @@ def select_camera_model(tracks: Tracks, pinhole: Calibration, camera_model: str 
     return name, current, notes
 
 
+def _check_model(cal: Calibration, name: str, what: str) -> None:
+    """InputError unless ``cal`` is a determined adjustment of the camera model ``name``."""
+    model = cal.diagnostics.scores.get("model") if cal else None
+    if model != CAMERA_MODELS[name]:
+        why = (f"its model is {model!r}" if cal else
+               f"it is {cal.status}: {cal.diagnostics.message}")
+        raise InputError(f"{what}: expected a determined {name} adjustment "
+                         f"(model {CAMERA_MODELS[name]!r}), but {why}")
+
+
 def _term_kept(with_term: Calibration, without: Calibration, term: str
                ) -> tuple[bool, dict[str, Any]]:
     """Whether the data determine the radial ``term`` of ``with_term``, against the same
     views adjusted without it: the term is :data:`RADIAL_SIGNIFICANCE` standard deviations
     from 0 and the residual sum of squares drops by more than the Bayesian information
     criterion's penalty for one parameter (``ln m`` times the noise variance, ``m``
-    residuals)."""
+    residuals). Both are judged at a noise of at least
+    :data:`~selfcal.refinement.calibration.DETERMINACY_NOISE_FLOOR` px, as determinacy is:
+    on noise-free views the covariance's own sigma is rounding, and a term of 1e-15 would
+    be "significant"."""
     sc, cur = with_term.diagnostics.scores, without.diagnostics.scores
     value, std = float(sc["parameters"][term]), float(sc["std"][term])
     m = 2 * int(sc["num_inliers"])
-    rss_new = float(sc["sigma"]) ** 2 * int(sc["dof"])
-    # the other's residuals over the same number of observations
-    rss_old = float(cur["sigma"]) ** 2 * int(sc["dof"])
-    drop = (rss_old - rss_new) / max(float(sc["sigma"]) ** 2, 1e-300)
+    sigma = float(sc["sigma"])
+    floor = max(sigma, DETERMINACY_NOISE_FLOOR)
+    dof = int(sc["dof"])
+    rss_new = sigma ** 2 * dof
+    # the other's noise variance over the same observations, where it has one more degree of
+    # freedom (one parameter fewer)
+    rss_old = float(cur["sigma"]) ** 2 * (dof + 1)
+    drop = (rss_old - rss_new) / floor ** 2
     penalty = float(np.log(max(m, 2)))
-    keep = abs(value) > RADIAL_SIGNIFICANCE * std and drop > penalty
+    std_floor = std * floor / sigma if sigma > 0 else np.inf
+    keep = abs(value) > RADIAL_SIGNIFICANCE * std_floor and drop > penalty
     return keep, {term: value, f"{term}_std": std, "chi2_drop": drop, "bic_penalty": penalty,
-                  "f": float(with_term.K[0, 0])}
+                  "noise_floor_px": DETERMINACY_NOISE_FLOOR, "f": float(with_term.K[0, 0])}
 
 
 def reduce_camera_model(tracks: Tracks, calibration: Calibration, camera_model: str, *,
@@ -94,10 +115,17 @@ def reduce_camera_model(tracks: Tracks, calibration: Calibration, camera_model: 
     reconstruction that only a radial model registers, where the pinhole start of
     :func:`select_camera_model` would not be a reconstruction at all.
 
+    A term stays when the adjustment without it fails (its note says why), whatever its
+    significance: there is no reduced calibration to return.
+
     Returns ``(name, calibration, notes)``: ``calibration`` itself when every term is kept.
+
+    Raises InputError when ``calibration`` is not a determined adjustment of
+    ``camera_model``.
     """
     order = list(CAMERA_MODELS)
     name = choice(camera_model, "camera_model", order)
+    _check_model(calibration, name, "calibration")
     current = calibration
     notes: list[dict[str, Any]] = []
     while name != order[0]:
