@@ -22,6 +22,44 @@ def test_results_are_truthy_only_when_ok():
     assert batch.ok.tolist() == [True, False]
 
 
+# One F's FocalResult as pickled before FocalResult and Diagnostics were slotted (their
+# state an instance dict): f1 = 0.74019245..., method "newsam".
+_OLD_PICKLE = (
+    "gASVSwMAAAAAAACMD3NlbGZjYWwucmVzdWx0c5SMC0ZvY2FsUmVzdWx0lJOUKYGUfZQojAFmlE6MBmYxX3N0ZJRO"
+    "jAZmMl9zdGSUTowFZl9zdGSUTowHaW5saWVyc5ROjAFGlIwWbnVtcHkuX2NvcmUubXVsdGlhcnJheZSMDF9yZWNv"
+    "bnN0cnVjdJSTlIwFbnVtcHmUjAduZGFycmF5lJOUSwCFlEMBYpSHlFKUKEsBSwNLA4aUaA6MBWR0eXBllJOUjAJm"
+    "OJSJiIeUUpQoSwOMATyUTk5OSv////9K/////0sAdJRiiENIV8Ou5JgM5L9OfTcBC9PBv8LGTd8vrPC/AjgSjDBy"
+    "4L97fhnWjojuPw1o+z1ZDcm/jZdL0zqfmb+HXb2ZU5ziPzv7NbwyhNQ/lHSUYowGbWV0aG9klIwGbmV3c2FtlIwC"
+    "ZjGURz/nr6gTtPZbjAJmMpRHP/B6VOTYMIOMBnN0YXR1c5RoAIwGU3RhdHVzlJOUjAJPS5SFlFKUjAtkaWFnbm9z"
+    "dGljc5RoAIwLRGlhZ25vc3RpY3OUk5QpgZR9lCiMB21lc3NhZ2WUjFluZXdzYW06IGYxID0gMC43NDAxOTIgcHgs"
+    "IGYyID0gMS4wMjk4NyBweCAoY2xhc3MgKGkpIHNjb3JlIDAuMjU1LCBjbGFzcyAoaWkpIHNjb3JlIDAuMzczKZSM"
+    "DWNvbmZpZ3VyYXRpb26UTowPc2luZ3VsYXJfdmFsdWVzlGgNaBBLAIWUaBKHlFKUKEsBSwOFlGgaiUMY8YjHsuMJ"
+    "AEATvoflR0H8P6j0l5t346E8lHSUYowQY29uZGl0aW9uX251bWJlcpROjAhyZXNpZHVhbJRHPJr/kf493QiMBnNj"
+    "b3Jlc5R9lCiMB2NsYXNzX2mURz/QV4eecp6ujAhjbGFzc19paZRHP9fmeYyhDCGMCWZhY3Rvcl8yOJRHP97fXsKw"
+    "5ryMCWZhY3Rvcl8yOZRHP+aTZgNhBgmMBWRldF9DlEc/1cfFrGiTpYwKZjFfc3F1YXJlZJRHP+GIRdYefGKMCmYy"
+    "X3NxdWFyZWSURz/w+FEaFLGQjAVzY2FsZZRHP/AAAAAAAACMCXRocmVzaG9sZJRHP3R64UeuFHt1dWJ1Yi4="
+)
+
+
+def test_a_pickle_from_before_the_slots_loads_and_results_are_weakly_referable():
+    """A slotted dataclass unpickles from its fields' values in order; an older pickle holds
+    the instance dict, whose keys would become the values (f1 = 'f', silently): both load.
+    Weak references work as before the slots."""
+    import base64
+    import pickle
+    import weakref
+
+    old = pickle.loads(base64.b64decode("".join(_OLD_PICKLE)))  # noqa: S301 (our own bytes)
+    assert isinstance(old, FocalResult) and old.status == Status.OK
+    assert old.method == "newsam" and abs(old.f1 - 0.7401924500370102) < 1e-15
+    assert old.diagnostics.message.startswith("newsam: f1 = 0.740192 px")
+    new = selfcal.focal_lengths_from_fundamental(old.F, (0.0, 0.0), (0.0, 0.0))
+    assert new.f1 == old.f1 and new.f2 == old.f2
+    again = pickle.loads(pickle.dumps(new))
+    assert again.f1 == new.f1 and again.diagnostics.scores == new.diagnostics.scores
+    assert weakref.ref(new)() is new and weakref.ref(new.diagnostics)() is new.diagnostics
+
+
 def test_results_are_frozen():
     r = FundamentalResult(np.eye(3), Status.OK)
     with pytest.raises(AttributeError):

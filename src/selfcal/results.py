@@ -11,7 +11,7 @@ Caller mistakes are not results: they raise :class:`selfcal.errors.InputError`.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from enum import Enum
 from typing import Any
 
@@ -102,10 +102,37 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+class _Referable:
+    """Base of the slotted results: a weak reference slot, which a slotted class has only
+    when it asks for one (and ``dataclass(weakref_slot=True)`` needs Python 3.11)."""
+
+    __slots__ = ("__weakref__",)
+
+
+def _setstate(obj: Any, state: Any) -> None:
+    """Unpickle a slotted frozen dataclass: from its fields' values in order (what the
+    dataclass pickles), or from the instance dict of a pickle written before the class was
+    slotted (a field it lacks takes its default)."""
+    if isinstance(state, dict):
+        values = []
+        for f in fields(obj):
+            if f.name in state:
+                values.append(state[f.name])
+            elif f.default is not MISSING:
+                values.append(f.default)
+            elif f.default_factory is not MISSING:
+                values.append(f.default_factory())
+            else:
+                raise TypeError(f"{type(obj).__name__}: the pickle has no {f.name!r}")
+        state = values
+    for f, value in zip(fields(obj), state):
+        object.__setattr__(obj, f.name, value)
+
+
 # slotted, as FocalResult: one F per call builds one of each, and a dict-less object is
 # cheaper to build and for the garbage collector to track (the caller may keep millions)
 @dataclass(frozen=True, slots=True)
-class Diagnostics:
+class Diagnostics(_Referable):
     """Why a result is what it is; present on success and on failure.
 
     Attributes
@@ -133,6 +160,8 @@ class Diagnostics:
     residual: BatchFloat | None = None
     scores: Mapping[str, Any] = field(default_factory=dict)
 
+    __setstate__ = _setstate
+
     def __getitem__(self, key: str) -> Any:
         return self.scores[key]
 
@@ -140,7 +169,7 @@ class Diagnostics:
         return to_jsonable(self)
 
 
-class ResultBase:
+class ResultBase(_Referable):
     """Mixin: truthy iff every status is OK."""
 
     __slots__ = ()  # lets a slotted result (FocalResult) go without an instance dict
@@ -219,6 +248,8 @@ class FocalResult(ResultBase):
     inliers: np.ndarray | None = None
     F: np.ndarray | None = None
     method: str = ""
+
+    __setstate__ = _setstate
 
     @property
     def is_batch(self) -> bool:
