@@ -431,7 +431,43 @@ def test_bad_arguments_raise() -> None:
             call()
 
 
+def test_a_rank_two_F_far_from_the_scale_is_not_called_rank_three(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rank-2 F (s3/s1 ~ 1e-17) whose estimate, 0.15 px, is re-solved far below |pp|: the
+    numpy batch's conditioned determinant called it rank 3 ("at indices []") where one F
+    per call, on the entries' own determinant, solves it. The flagged items are decided by
+    that same determinant now."""
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    F = np.array([[0.07212475887145241, -0.0020319088327110098, -0.05169085641231763],
+                  [-0.15152044266102113, -0.011250854228305877, -0.1014333331966299],
+                  [-0.05448627286924673, -0.0752437763733208, -1.0]])
+    pp1, pp2 = (736.8575586051621, 364.6270076929817), (687.608464364411, 325.7243479590211)
+    one = selfcal.shared_focal_from_fundamental(F, pp1, principal_point2=pp2)
+    batch = selfcal.shared_focal_from_fundamental(np.stack([F] * 3), pp1, principal_point2=pp2)
+    assert one and batch, batch.diagnostics.message
+    np.testing.assert_allclose(batch.f, one.f, rtol=1e-12)
+    # a rank-3 F in the same batch is still named
+    G = np.stack([F, np.diag([1.0, 2.0, 3.0]), F])
+    with pytest.raises(InputError, match=r"rank 3 at indices \[1\]"):
+        selfcal.shared_focal_from_fundamental(G, pp1, principal_point2=pp2)
+
+
 def test_rank_deficient_batch_names_the_items() -> None:
     F = np.stack([KNOWN_F, np.outer([1.0, 2.0, 3.0], [1.0, 0.0, 1.0]), KNOWN_F])
     with pytest.raises(InputError, match=r"indices \[1\]"):
         selfcal.focal_lengths_from_fundamental(F, (0, 0), (0, 0))
+
+
+def test_sturm_on_a_head_whose_linear_equations_vanish_has_a_finite_residual() -> None:
+    """A verging head whose linear equations vanish identically (all their coefficients 0):
+    the quadratic gives f, and the residual of the linear equations is 0 (every x satisfies
+    them), not 0 / 0 = NaN beside an OK status."""
+    F = np.array([[0.0, -6.3866349046372555e-06, 0.0015327923771129414],
+                  [-5.167482728168753e-06, 0.0, 0.02539013612612067],
+                  [0.0012401958547605006, -0.021225759837910106, -0.9994503091705356]])
+    one = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), "sturm")
+    batch = selfcal.shared_focal_from_fundamental(F[None], (320.0, 240.0), "sturm")
+    assert one and batch
+    assert one.diagnostics.residual == 0.0 and batch.diagnostics.residual[0] == 0.0
+    newsam = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), "newsam")
+    assert abs(one.f / newsam.f - 1) < 1e-9

@@ -331,3 +331,42 @@ def test_forward_motion_with_a_pan_is_not_a_pure_translation():
     F = fundamental_from_pose(K, K, np.eye(3), np.array([0.0, 0.0, -1.0]))
     r = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0))
     assert r.status == Status.DEGENERATE and r.diagnostics.configuration == "pure translation"
+
+
+@pytest.mark.parametrize("method", SHARED)
+def test_an_essential_matrix_at_its_own_scale_gives_f_exactly(method: str,
+                                                              rng: np.random.Generator) -> None:
+    """``K^-T [t]x R K^-1`` conditioned at ``scale = f``: an essential matrix, s1 = s2, so
+    every basis of the plane is a singular basis and x = 1 (f = scale) solves the equations;
+    Sturm's two positive roots are chosen by their distance to 1 there. A quarter turn about
+    the optical axis with t along it makes s1 = s2 exactly (the plane pairs' flat case)."""
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    motions = [(quarter, np.array([0.0, 0.0, 1.0]))]
+    # about one in twenty gives Sturm's quadratic two positive roots
+    motions += [(R, rng.normal(size=3)) for R in random_rotations(150, rng)]
+    solved = 0
+    for k, (R, t) in enumerate(motions):
+        f = (500.0, 750.0, 1024.0)[k % 3]
+        Ki = np.diag([1.0 / f, 1.0 / f, 1.0])
+        E = Ki.T @ hat(t) @ R @ Ki
+        r = selfcal.shared_focal_from_fundamental(E, (0.0, 0.0), method, scale=f)
+        if k == 0:  # t along the axis of R: no parallax on the axis, degenerate for f
+            assert r.status == Status.DEGENERATE
+            continue
+        if r.status == Status.DEGENERATE:  # a random motion near a degenerate class
+            continue
+        assert r, r.diagnostics.message
+        assert rel(r.f, f) < EXACT_REL, (k, r.f, f)
+        solved += 1
+    assert solved >= 0.9 * (len(motions) - 1)
+
+
+def test_the_linear_case_of_39_scores_its_own_derivative() -> None:
+    """On a verging head (F33 = 0) (39) is solved as linear, ``b mu + c = 0``: its score is
+    ``|b|`` over ``s1^2 + s2^2``, the derivative of that equation, not of the quadratic."""
+    for vergence in ((5.0, 12.0), (-4.0, 9.0)):
+        F = verging_stereo_head(vergence, 0, focal=800.0).fundamental(0, 1)
+        r = selfcal.shared_focal_from_fundamental(F, PP)
+        assert r and r.diagnostics["linear"]
+        sc = r.diagnostics.scores
+        assert rel(sc["shared_score"], abs(sc["quad_b"])) < 1e-12

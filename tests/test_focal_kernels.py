@@ -184,10 +184,12 @@ def test_compiled_path_validates(rng: np.random.Generator,
             selfcal.focal_lengths_from_fundamental(G, c["pp1"], c["pp2"])
 
 
-# Shared-focal results of rank-2 Gaussian matrices (seed 14), pinned: every branch of the two
-# methods' root choice occurs among them (both roots of (39) admissible: 8, 33; neither: 4,
-# 114, 192; complex roots: 128; Sturm's two positive roots: 33, 112; Sturm's linear equation:
-# 114, 192). Rows: (index, status, f_squared, residual, shared_score, translation, mu for newsam /
+# Shared-focal results of rank-2 Gaussian matrices (seed 14), pinned: the generic branches of
+# the two methods' root choice occur among them (both roots of (39) admissible: 8, 33;
+# neither: 4, 114, 192; complex roots: 128; Sturm's two positive roots: 33, 112; Sturm's
+# linear equation: 114, 192). Not here: s1 = s2 (Sturm's choice by the distance to x = 1,
+# test_focal_degeneracy's essential matrices) and the linear case of (39) (verging heads).
+# Rows: (index, status, f_squared, residual, shared_score, translation, mu for newsam /
 # quadratic_score for sturm).
 NAN = float("nan")
 PINNED_SHARED = {

@@ -352,3 +352,30 @@ def test_one_F_runs_compiled_only_on_request(monkeypatch: pytest.MonkeyPatch) ->
     assert not fast.single_enabled()
     monkeypatch.setenv("SELFCAL_NUMBA", "1")
     assert fast.single_enabled() == fast.single_available()
+
+
+@pytest.mark.skipif(not fast.single_available(), reason="numba is not installed or cannot cache")
+def test_the_compiled_paths_take_any_layout_without_compiling_again(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A read-only, strided or Fortran-ordered input is copied into the one array type the
+    loops are compiled for: numba would otherwise compile them again for it (a minute per
+    method on the first such call), for the same results."""
+    from selfcal.focal import _loops
+
+    monkeypatch.setenv("SELFCAL_NUMBA", "1")
+    monkeypatch.setattr(fast, "MIN_BATCH", 1)
+    c = random_configurations(60, np.random.default_rng(11), shared_focal=True)
+    F, pp = c["F"], c["pp1"]
+    plain = selfcal.shared_focal_from_fundamental(F[::2].copy(), pp[::2].copy())
+    one = selfcal.shared_focal_from_fundamental(F[0].copy(), tuple(pp[0]))
+    loop, kernel = _loops.LOOPS["newsam"], _loops.ONE["newsam"]
+    n_loop, n_kernel = len(loop.signatures), len(kernel.signatures)
+    frozen, frozen_pp = F.copy(), pp.copy()
+    frozen.flags.writeable = frozen_pp.flags.writeable = False
+    for G, q in ((F[::2], pp[::2]), (frozen[::2], frozen_pp[::2]),
+                 (np.asfortranarray(F[::2]), np.asfortranarray(pp[::2]))):
+        r = selfcal.shared_focal_from_fundamental(G, q)
+        np.testing.assert_array_equal(r.f, plain.f)
+    for G in (frozen[0], np.asfortranarray(F[0]), np.repeat(F[0], 2, axis=1)[:, ::2]):
+        assert selfcal.shared_focal_from_fundamental(G, tuple(pp[0])).f == one.f
+    assert (len(loop.signatures), len(kernel.signatures)) == (n_loop, n_kernel)

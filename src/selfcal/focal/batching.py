@@ -17,6 +17,7 @@ from .classify import OK, PENDING, Request, SharedValues, TwoFocalValues, evalua
 from .conditioning import prepare
 from .inputs import (
     FocalInputs,
+    clearly_rank3,
     clearly_rank3_conditioned,
     raise_rank3,
     single_entries,
@@ -116,8 +117,14 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
             args = [c if isinstance(c, float) else c[sl] for c in cols]
             s_sl = sv if isinstance(sv, float) else sv[sl]
             c = prepare(NUMPY, F9, *args, s_sl)
-            if np.any(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2)):
-                raise_rank3(F)
+            flagged = np.flatnonzero(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2))
+            if flagged.size:
+                # the conditioned determinant loses digits where |pp| is large against the
+                # scale: the flagged items are decided by the check of the other paths, the
+                # cofactor determinant of the unit-scaled entries
+                bad = flagged[clearly_rank3(*F9[:, flagged])]
+                if bad.size:
+                    raise_rank3(F, start + bad)
             v = evaluate(NUMPY, c, F9, s_sl, request, defer=defer)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))

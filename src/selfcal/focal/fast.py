@@ -130,14 +130,14 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     far = np.empty(n, dtype=bool)
     flag = np.empty(n if request.shared_focal and request.method == "newsam" else 0,
                     dtype=bool)
-    loop(F.reshape(n, 9), _rows(p1), _rows(p2), S, request.threshold, auto_scale, out, code,
-         far, flag, _NO_SV)
+    loop(_plain(F.reshape(n, 9)), _rows(p1), _rows(p2), S, request.threshold, auto_scale,
+         out, code, far, flag, _NO_SV)
     low = code.min()
     if low < 0:
         if np.any(code == -2):
             require_finite(F, "F")
         if np.any(code == -3):
-            inputs.raise_rank3(F)
+            inputs.raise_rank3(F, np.flatnonzero(code == -3))
     fields = dict(zip(names, out))
     fields["code"] = code
     fields["far"] = far
@@ -153,9 +153,18 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
 _NONE = np.empty(0, dtype=np.intp)  # no item left to the numpy path (never written)
 
 
+def _plain(a: np.ndarray) -> np.ndarray:
+    """``a`` as the one array type the loops are compiled for: C-contiguous and writeable
+    (numba compiles again, for a minute, for a strided, Fortran-ordered or read-only array,
+    e.g. ``F[::2]``, ``F.T`` or a memory map; a copy costs microseconds)."""
+    if a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, order="C")
+
+
 def _rows(p: np.ndarray) -> np.ndarray:
     """A principal point argument of the loops: (n, 2) or (1, 2), C-contiguous."""
-    return p.reshape(1, 2) if p.ndim == 1 else np.ascontiguousarray(p)
+    return _plain(p.reshape(1, 2) if p.ndim == 1 else p)
 
 
 _NO_SV = np.empty((3, 0))
@@ -167,7 +176,7 @@ def solve_single(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float]
     item): its kernel record, or None where the Python path must decide (an invalid F,
     which it rejects with its message, or one that needs power steps or LAPACK)."""
     kernel = _module().ONE[_KEYS[request.shared_focal, request.method]]
-    out = kernel(F, p1[0], p1[1], p2[0], p2[1], s, request.threshold, auto_scale)
+    out = kernel(_plain(F), p1[0], p1[1], p2[0], p2[1], s, request.threshold, auto_scale)
     v = out.tolist()  # scale, status, code, the float values, far, the method's scores, sv
     if v[1] != 0.0:
         return None

@@ -90,9 +90,13 @@ def clearly_rank3(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a3
     return det * det > _RANK3_LIMIT2 * (n2 * n2 * n2)
 
 
-def raise_rank3(F: np.ndarray) -> None:
-    """Raise the InputError naming the items of the stack ``F`` that are clearly rank 3."""
+def raise_rank3(F: np.ndarray, found: np.ndarray | None = None) -> None:
+    """Raise the InputError naming the items of the stack ``F`` that are clearly rank 3
+    (``found``: those a kernel found, where LAPACK's determinant, on the boundary, finds
+    none)."""
     bad = np.flatnonzero(rank_two_violation(F) > NOT_RANK_TWO)
+    if not bad.size and found is not None:
+        bad = np.asarray(found)
     raise _rank3_error(f" at indices {bad[:10].tolist()}")
 
 

@@ -130,9 +130,12 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
         lin_ok, ls, xp.maximum(xp.where(xp.isfinite(qs), qs, 0.0), ls)))
     degenerate = put(xp.logical_not(valid), idx, xp.logical_not(lin_ok | t(ambiguous, idx))
                      & xp.logical_not((qs >= threshold) | (ls >= threshold)))
+    # where the linear equations vanish identically (coef = 0: some verging heads, solved by
+    # the quadratic) every x satisfies them: residual 0, not 0 / 0
+    residual = xp.where(coef > 0.0, lin_res(fsq, A1, B1, A2, B2, coef), 0.0)
     return SturmSolution(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
-                         score=score, residual=lin_res(fsq, A1, B1, A2, B2, coef), valid=valid,
-                         ambiguous=ambiguous, degenerate=degenerate)
+                         score=score, residual=residual, valid=valid, ambiguous=ambiguous,
+                         degenerate=degenerate)
 
 
 def sturm_shared_focal_squared(F: np.ndarray, threshold: float = SHARED_THRESHOLD) -> Any:
