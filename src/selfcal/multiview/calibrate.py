@@ -81,9 +81,10 @@ class MultiViewOptions:
     camera_model : {"SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL", "auto"}
         The model of every bundle adjustment: one f, and the radial terms k1 (and k2) on the
         normalized radius, shared by the views (COLMAP's names). ``"auto"``: the views are
-        reconstructed with RADIAL, then k2 and k1 are dropped while the data do not determine
-        them (:func:`selfcal.refinement.reduce_camera_model`); the result names the model
-        kept.
+        reconstructed with RADIAL (with SIMPLE_RADIAL, then the pinhole, where no
+        reconstruction determines k2, then k1: a narrow field of view), then k2 and k1 are
+        dropped while the data do not determine them
+        (:func:`selfcal.refinement.reduce_camera_model`); the result names the model kept.
     sweep_distortion : tuple of float
         With a radial camera model, each focal hypothesis is tried with each of these
         starting distortions, as the division model's ``lambda`` (``n = u / (1 + lambda
