@@ -471,3 +471,16 @@ def test_sturm_on_a_head_whose_linear_equations_vanish_has_a_finite_residual() -
     assert one.diagnostics.residual == 0.0 and batch.diagnostics.residual[0] == 0.0
     newsam = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), "newsam")
     assert abs(one.f / newsam.f - 1) < 1e-9
+
+
+@pytest.mark.parametrize("pp, match", [(("320", "240"), "strings"), ((True, False), "booleans"),
+                                       ((3e154, 1.0), "within"), ((10**400, 1), "numbers")])
+def test_one_F_and_a_batch_refuse_the_same_principal_points(pp: tuple, match: str) -> None:
+    """One F's plain-Python path took strings and booleans (float() does) where a batch
+    refuses them; a principal point beyond 1e9 px overflowed the conditioning (3e154 px was
+    reported as a rank-1 F)."""
+    for G in (KNOWN_F, KNOWN_F[None]):
+        with pytest.raises(InputError, match=match):
+            selfcal.shared_focal_from_fundamental(G, pp)
+        with pytest.raises(InputError, match=match):
+            selfcal.focal_lengths_from_fundamental(G, (0.0, 0.0), pp)

@@ -11,7 +11,13 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from ..validation import NOT_RANK_TWO, as_float_array, rank_two_violation, require_finite
+from ..validation import (
+    MAX_PIXEL,
+    NOT_RANK_TWO,
+    as_float_array,
+    rank_two_violation,
+    require_finite,
+)
 from ._svd import Decomposition
 
 __all__ = ["FocalInputs", "as_F", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
@@ -114,23 +120,34 @@ def _single_F(F: np.ndarray) -> list[float]:
 
 def _point(p: object, name: str, n: int | None) -> np.ndarray:
     a = require_finite(as_float_array(p, name), name)
-    if a.shape == (2,):
-        return a
-    if a.ndim == 2 and a.shape[1] == 2 and n is not None and a.shape[0] == n:
-        return a
     want = "(2,)" if n is None else f"(2,) or ({n}, 2)"
-    raise InputError(f"{name}: expected a principal point of shape {want}, got shape {a.shape}")
+    if not (a.shape == (2,) or (a.ndim == 2 and a.shape[1] == 2 and n is not None
+                                and a.shape[0] == n)):
+        raise InputError(f"{name}: expected a principal point of shape {want}, got shape "
+                         f"{a.shape}")
+    # pixels: beyond a sensor's size the conditioning's squares would overflow (3e154 px
+    # was reported as a rank-1 F)
+    top = float(np.abs(a).max())
+    if top > MAX_PIXEL:
+        raise InputError(f"{name}: expected pixel coordinates within +-{MAX_PIXEL:g}, got "
+                         f"{top:.3g}")
+    return a
+
+
+#: The element types of the plain-Python principal point (not bool, not str: float()
+#: would take True and "320", which the array check refuses, as it refuses them in a batch).
+_PLAIN = (float, int)
 
 
 def _point_floats(p: object, name: str) -> tuple[float, float]:
     """A principal point of a single F as two floats (plain Python on the common inputs)."""
     if type(p) in (tuple, list) and len(p) == 2:  # type: ignore[arg-type]
-        try:
-            x, y = float(p[0]), float(p[1])  # type: ignore[index]
-        except (TypeError, ValueError):
-            x = y = math.nan
-        if math.isfinite(x) and math.isfinite(y):
-            return x, y
+        x, y = p  # type: ignore[misc]
+        if (type(x) in _PLAIN and type(y) in _PLAIN and abs(x) <= MAX_PIXEL
+                and abs(y) <= MAX_PIXEL):
+            x, y = float(x), float(y)
+            if math.isfinite(x) and math.isfinite(y):
+                return x, y
     a = _point(p, name, None)
     return float(a[0]), float(a[1])
 
