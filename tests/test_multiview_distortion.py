@@ -111,6 +111,10 @@ def test_a_narrow_view_leaves_k2_undetermined_and_auto_does_without_it(seed: int
         assert abs(auto.f / 4000.0 - 1) < 0.01
     first = auto.diagnostics.scores["camera_model_selection"][0]
     assert first["model"] == "RADIAL" and not first["kept"] and not first["reconstructed"]
+    assert first["why"].startswith("no reconstruction determines k2: ")
+    # the hypotheses of every model reconstructed with (then reduced to auto.camera_model)
+    tried = {h["camera_model"] for h in auto.hypotheses}
+    assert "RADIAL" in tried and len(tried) >= 2
 
 
 def test_a_noise_free_distorted_orbit_is_exact():
@@ -180,6 +184,8 @@ def test_radial_options_are_checked():
         MultiViewOptions(sweep_distortion=(0.0, -1.5))
     with pytest.raises(InputError, match="sweep_distortion"):
         MultiViewOptions(sweep_distortion=())
+    with pytest.raises(InputError, match="sweep_fov_deg"):  # it crashed in calibrate_views
+        MultiViewOptions(sweep_fov_deg=())
     tracks, cam = _orbit(0.5, 3, views=4)
     with pytest.raises(InputError, match="principal_point_std"):
         calibrate_views(tracks, SIZE, principal_point_std=-1.0)

@@ -113,6 +113,7 @@ def _setstate(obj: Any, state: Any) -> None:
     """Unpickle a slotted frozen dataclass: from its fields' values in order (what the
     dataclass pickles), or from the instance dict of a pickle written before the class was
     slotted (a field it lacks takes its default)."""
+    names = [f.name for f in fields(obj)]
     if isinstance(state, dict):
         values = []
         for f in fields(obj):
@@ -125,8 +126,10 @@ def _setstate(obj: Any, state: Any) -> None:
             else:
                 raise TypeError(f"{type(obj).__name__}: the pickle has no {f.name!r}")
         state = values
-    for f, value in zip(fields(obj), state):
-        object.__setattr__(obj, f.name, value)
+    if not isinstance(state, (list, tuple)) or len(state) != len(names):
+        raise TypeError(f"{type(obj).__name__}: cannot unpickle the state {type(state)}")
+    for name, value in zip(names, state):
+        object.__setattr__(obj, name, value)
 
 
 # slotted, as FocalResult: one F per call builds one of each, and a dict-less object is
@@ -159,8 +162,6 @@ class Diagnostics(_Referable):
     condition_number: BatchFloat | None = None
     residual: BatchFloat | None = None
     scores: Mapping[str, Any] = field(default_factory=dict)
-
-    __setstate__ = _setstate
 
     def __getitem__(self, key: str) -> Any:
         return self.scores[key]
@@ -249,11 +250,15 @@ class FocalResult(ResultBase):
     F: np.ndarray | None = None
     method: str = ""
 
-    __setstate__ = _setstate
-
     @property
     def is_batch(self) -> bool:
         return isinstance(self.status, np.ndarray)
+
+
+# after the decorator: dataclass(frozen=True, slots=True) replaces a __setstate__ of the class
+# body with its own on Python 3.10 and early 3.11
+FocalResult.__setstate__ = _setstate  # type: ignore[method-assign]
+Diagnostics.__setstate__ = _setstate  # type: ignore[method-assign]
 
 
 @dataclass(frozen=True)

@@ -129,8 +129,9 @@ def focal_lengths_from_fundamental(F: Any, principal_point1: Any, principal_poin
     Raises
     ------
     InputError
-        F not (3, 3) or (N, 3, 3), NaN or inf, rank 1; principal points not (2,) or (N, 2);
-        bad ``scale``, ``threshold`` or ``method``.
+        F not (3, 3) or (N, 3, 3), NaN or inf, rank 1; principal points not (2,) or (N, 2),
+        not numbers, or beyond 1e9 px (``validation.MAX_PIXEL``); bad ``scale``,
+        ``threshold`` or ``method``.
 
     Notes
     -----

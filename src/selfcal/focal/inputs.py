@@ -134,15 +134,18 @@ def _point(p: object, name: str, n: int | None) -> np.ndarray:
     return a
 
 
-#: The element types of the plain-Python principal point (not bool, not str: float()
-#: would take True and "320", which the array check refuses, as it refuses them in a batch).
-_PLAIN = (float, int)
+
+
+#: The number types of a principal point that skip the array check (not bool).
+_PLAIN = frozenset((float, int, np.float64))
 
 
 def _point_floats(p: object, name: str) -> tuple[float, float]:
     """A principal point of a single F as two floats (plain Python on the common inputs)."""
     if type(p) in (tuple, list) and len(p) == 2:  # type: ignore[arg-type]
         x, y = p  # type: ignore[misc]
+        # plain numbers only (float() would also take "320" and True, which the array check
+        # refuses, as a batch does); other number types take the array check
         if (type(x) in _PLAIN and type(y) in _PLAIN and abs(x) <= MAX_PIXEL
                 and abs(y) <= MAX_PIXEL):
             x, y = float(x), float(y)

@@ -117,7 +117,7 @@ class MultiViewOptions:
         if not lams or not all(-1.0 < v < 1.0 for v in lams):
             raise InputError(f"sweep_distortion: expected values in (-1, 1), got {lams}")
         fovs = tuple(float(v) for v in self.sweep_fov_deg)
-        if not all(0.0 < v < 180.0 for v in fovs):
+        if not fovs or not all(0.0 < v < 180.0 for v in fovs):
             raise InputError(f"sweep_fov_deg: expected angles in (0, 180) degrees, got {fovs}")
         for name in ("registration_threshold", "max_relative_std"):
             as_positive(getattr(self, name), name)
@@ -151,7 +151,8 @@ class ViewsCalibration(ResultBase):
         The motion of the best reconstruction.
     hypotheses : tuple of dict
         Each focal hypothesis tried: ``f0``, ``source``, the ``f`` it converged to, the
-        ``registered`` count and the robust ``cost``.
+        ``registered`` count, the robust ``cost`` and the ``camera_model`` (with ``"auto"``,
+        the attempts of every model it tried).
     rms_error : float or None
     num_tracks : int
     camera_model : str
@@ -442,19 +443,21 @@ def calibrate_views(observations: Tracks | np.ndarray | Sequence[np.ndarray],
     recs = _reconstructions(tracks, hyps, pp, pair_poses_at, opts, gen, model)
     good = [r for r in recs if r.cal]
     dropped: list[dict[str, Any]] = []
+    tried = [{**r.summary(), "camera_model": model} for r in recs]
     # "auto": where no RADIAL reconstruction exists because a radial term is not determined
-    # (a narrow field of view), the model without it is reconstructed instead
+    # (a narrow field of view), the model without k2 (then without k1) is reconstructed
+    # instead: every hypothesis again
     while (not good and opts.camera_model == "auto" and model != "SIMPLE_PINHOLE"
            and any(r.undetermined in ("k1", "k2") for r in recs)):
-        term = "k2" if model == "RADIAL" else "k1"
+        why = next(r for r in recs if r.undetermined in ("k1", "k2"))
         lower = "SIMPLE_RADIAL" if model == "RADIAL" else "SIMPLE_PINHOLE"
-        why = next(r.note for r in recs if r.undetermined in ("k1", "k2"))
         dropped.append({"model": model, "kept": False, "reconstructed": False,
-                        "why": f"no reconstruction determines {term}: {why}"})
+                        "why": f"no reconstruction determines {why.undetermined}: {why.note}"})
         model = lower
         recs = _reconstructions(tracks, hyps, pp, pair_poses_at, opts, gen, model)
+        tried += [{**r.summary(), "camera_model": model} for r in recs]
         good = [r for r in recs if r.cal]
-    summaries = tuple(r.summary() for r in recs)
+    summaries = tuple(tried)
     notes: dict[str, Any] = {"hypotheses": summaries}
     if dropped:
         notes["camera_model_selection"] = dropped

@@ -82,12 +82,13 @@ def assess(names: tuple[str, ...], theta: np.ndarray, cov: np.ndarray, singular:
     the parameter found undetermined; None when every one is determined, or when the normal
     equations are singular).
 
-    The intrinsics in pixels (focal lengths, principal point) are determined when their
-    uncertainty is at most ``max_relative_std`` of the (mean) focal length. The radial
-    terms ``k1, k2`` (of the normalized radius, no unit) are determined when they lie in
-    the range of real lenses that a start may take, ``|k| <= MAX_RADIAL``, and so does
-    their uncertainty: on a narrow field of view k2 can wander to -50 +- 270 while f stays
-    determined, and such a model is not one the data determine. Both are judged at a noise
+    Every parameter is determined only if its uncertainty is at most ``max_relative_std``
+    of the (mean) focal length; for the intrinsics in pixels (focal lengths, principal
+    point) that is the test. The radial terms ``k1, k2`` (of the normalized radius, no
+    unit), for which it decides only below ~100 px, must also lie in the range of real
+    lenses that a start may take, ``|k| <= MAX_RADIAL``, and so must their uncertainty:
+    on a narrow field of view k2 can wander to -50 +- 270 while f stays determined, and
+    such a model is not one the data determine. Both are judged at a noise
     of at least :data:`DETERMINACY_NOISE_FLOOR` px: the covariance ``sigma^2 H^-1`` of
     noise-free data has ``sigma ~ 0`` and would call any configuration determined, a
     degenerate one too (identical views, two views of a plane, a class (i) pair for two
@@ -293,7 +294,8 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         ``inlier_threshold``, ``loss_scale``, ``iterations`` (function evaluations),
         ``passes``, ``hessian_condition``, ``motion``, ``initialization``, ``rms_error``,
         ``initial_rms_error``, ``determined`` and ``undetermined`` (the parameter that is
-        not, or None), and the would-be ``K``/``Ks``/``covariance`` also on failure.
+        not, or None; both once an adjustment ran), and the would-be
+        ``K``/``Ks``/``covariance`` also on failure.
         Status ``DEGENERATE`` when the data do not determine the intrinsics
         (``max_relative_std``, the radial terms' range, singular normal equations),
         ``TOO_FEW_INLIERS``,
