@@ -113,10 +113,10 @@ def _setstate(obj: Any, state: Any) -> None:
     """Unpickle a slotted frozen dataclass: from its fields' values in order (what the
     dataclass pickles), or from the instance dict of a pickle written before the class was
     slotted (a field it lacks takes its default)."""
-    names = [f.name for f in fields(obj)]
+    own = fields(obj)
     if isinstance(state, dict):
         values = []
-        for f in fields(obj):
+        for f in own:
             if f.name in state:
                 values.append(state[f.name])
             elif f.default is not MISSING:
@@ -126,10 +126,10 @@ def _setstate(obj: Any, state: Any) -> None:
             else:
                 raise TypeError(f"{type(obj).__name__}: the pickle has no {f.name!r}")
         state = values
-    if not isinstance(state, (list, tuple)) or len(state) != len(names):
+    if not isinstance(state, (list, tuple)) or len(state) != len(own):
         raise TypeError(f"{type(obj).__name__}: cannot unpickle the state {type(state)}")
-    for name, value in zip(names, state):
-        object.__setattr__(obj, name, value)
+    for f, value in zip(own, state):
+        object.__setattr__(obj, f.name, value)
 
 
 # slotted, as FocalResult: one F per call builds one of each, and a dict-less object is

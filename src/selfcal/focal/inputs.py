@@ -134,8 +134,6 @@ def _point(p: object, name: str, n: int | None) -> np.ndarray:
     return a
 
 
-
-
 #: The number types of a principal point that skip the array check (not bool).
 _PLAIN = frozenset((float, int, np.float64))
 
