@@ -32,11 +32,14 @@ CHUNK = 8192
 Values = TwoFocalValues | SharedValues
 
 
-def _estimate_scale(v: Values) -> Any:
-    """The estimated focal length (geometric mean of the two), the scale to re-solve at."""
+def _estimate_scale(v: Values, idx: Any = None) -> Any:
+    """The estimated focal length (geometric mean of the two), the scale to re-solve at;
+    of the items ``idx`` of a batch (only the estimate is gathered, not the whole record)."""
     if isinstance(v, SharedValues):
-        return v.f
-    return np.sqrt(v.f1 * v.f2) if isinstance(v.f1, np.ndarray) else (v.f1 * v.f2) ** 0.5
+        return v.f if idx is None else v.f[idx]
+    if idx is None:
+        return (v.f1 * v.f2) ** 0.5
+    return np.sqrt(v.f1[idx] * v.f2[idx])
 
 
 def solve_one(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float], s: float,
@@ -158,13 +161,14 @@ def solve(inputs: FocalInputs, request: Request) -> Values:
         else:  # the compiled loop re-solved all but these
             far = pending[v.far[pending] & (v.code[pending] == OK)]
         if far.size:
-            sub = type(v)(*(x[far] if isinstance(x, np.ndarray) else x for x in v))
             again, _ = _solve_chunks(F[far], p1 if p1.ndim == 1 else p1[far],
-                                     p2 if p2.ndim == 1 else p2[far], _estimate_scale(sub),
+                                     p2 if p2.ndim == 1 else p2[far], _estimate_scale(v, far),
                                      request, compiled)
             good = again.code == OK
-            keep = far[good]
+            every = bool(good.all())  # the usual case: no second gather per field
+            keep = far if every else far[good]
             for k, x in v._asdict().items():
                 if isinstance(x, np.ndarray):
-                    x[keep] = getattr(again, k)[good]
+                    y = getattr(again, k)
+                    x[keep] = y if every else y[good]
     return v
