@@ -474,11 +474,15 @@ def test_sturm_on_a_head_whose_linear_equations_vanish_has_a_finite_residual() -
 
 
 @pytest.mark.parametrize("pp, match", [(("320", "240"), "strings"), ((True, False), "booleans"),
-                                       ((3e154, 1.0), "within"), ((10**400, 1), "numbers")])
+                                       ((3e154, 1.0), "within"),
+                                       ((10**400, 1), "float64's range"),
+                                       ((2**70, 1), "within"), ((2**70, "1"), "objects")])
 def test_one_F_and_a_batch_refuse_the_same_principal_points(pp: tuple, match: str) -> None:
     """One F's plain-Python path took strings and booleans (float() does) where a batch
     refuses them; a principal point beyond 1e9 px overflowed the conditioning (3e154 px was
-    reported as a rank-1 F)."""
+    reported as a rank-1 F). Python integers beyond int64 (numpy keeps them as objects) are
+    numbers: 2**70 px is refused for its size, 10**400 as beyond float64, not as "Python
+    objects"."""
     for G in (KNOWN_F, KNOWN_F[None]):
         with pytest.raises(InputError, match=match):
             selfcal.shared_focal_from_fundamental(G, pp)

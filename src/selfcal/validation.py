@@ -3,6 +3,7 @@ clear :class:`~selfcal.errors.InputError` instead of a crash deep inside numpy."
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterable
 
 import numpy as np
@@ -101,6 +102,8 @@ def as_float_array(a: object, name: str) -> np.ndarray:
         raw = np.asarray(a)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: expected numbers, got {_describe(a)} ({exc})") from None
+    if raw.dtype.kind == "O":
+        raw = _real_objects(raw, a, name)
     if raw.dtype.kind not in "fiu":
         what = {"c": "complex numbers", "b": "booleans", "U": "strings", "S": "bytes",
                 "O": "Python objects (a ragged or mixed sequence?)"}.get(raw.dtype.kind,
@@ -108,6 +111,20 @@ def as_float_array(a: object, name: str) -> np.ndarray:
         raise InputError(f"{name}: expected numbers (real), got {what} ({_describe(a)})")
     with np.errstate(over="ignore"):  # float128 beyond float64 becomes inf: refused later
         return raw.astype(np.float64, copy=False)
+
+
+def _real_objects(raw: np.ndarray, a: object, name: str) -> np.ndarray:
+    """An object array whose items are all real numbers (Python integers beyond int64, which
+    numpy keeps as objects, or Fractions) as float64; any other object array unchanged."""
+    items = raw.ravel()
+    if not items.size or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
+                                 for x in items):
+        return raw
+    try:
+        return raw.astype(np.float64)
+    except OverflowError:
+        raise InputError(f"{name}: expected numbers within float64's range (|x| < 1.8e308), "
+                         f"got an integer too large ({_describe(a)})") from None
 
 
 def require_finite(arr: np.ndarray, name: str) -> np.ndarray:
