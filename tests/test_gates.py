@@ -330,13 +330,23 @@ def test_tiny_F_sampson_is_finite(matches):
 
 @pytest.mark.parametrize("bad", [
     np.zeros((50, 2), dtype=complex), np.zeros((50, 2), dtype=bool),
-    np.zeros((50, 2), dtype=object), np.full((50, 2), "1.0")])
+    np.full((50, 2), None, dtype=object), np.full((50, 2), "1.0")])
 def test_non_real_dtypes_are_refused(matches, bad):
     x1, _ = matches
     with pytest.raises(InputError, match="expected numbers"):
         estimate_fundamental(x1, bad)
     with pytest.raises(InputError, match="expected numbers"):
         selfcal.classify_motion(bad[:3, :2].repeat(2, axis=1)[:, :3])
+
+
+def test_object_arrays_of_numbers_are_numbers(matches):
+    # numpy keeps Python integers beyond int64 as objects; such an array of numbers is read
+    # as float64, exactly as the same values given as floats
+    x1, x2 = matches
+    r_obj = estimate_fundamental(x1.astype(object), x2.astype(object), rng=0)
+    r_flt = estimate_fundamental(x1, x2, rng=0)
+    assert r_obj.status == r_flt.status == Status.OK
+    assert np.array_equal(r_obj.F, r_flt.F)
 
 
 def test_complex_F_is_refused(perp):
