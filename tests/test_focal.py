@@ -10,6 +10,7 @@ import pytest
 import selfcal
 from selfcal import InputError, Status
 from selfcal.focal import (
+    fast,
     focal_lengths_bougnoux,
     focal_lengths_newsam,
     newsam_linear_system,
@@ -435,8 +436,8 @@ def test_a_rank_two_F_far_from_the_scale_is_not_called_rank_three(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """A rank-2 F (s3/s1 ~ 1e-17) whose estimate, 0.15 px, is re-solved far below |pp|: the
     numpy batch's conditioned determinant called it rank 3 ("at indices []") where one F
-    per call, on the entries' own determinant, solves it. The flagged items are decided by
-    that same determinant now."""
+    per call, on the entries' own determinant, solves it. The batch decides by that same
+    determinant now."""
     monkeypatch.setenv("SELFCAL_NUMBA", "0")
     F = np.array([[0.07212475887145241, -0.0020319088327110098, -0.05169085641231763],
                   [-0.15152044266102113, -0.011250854228305877, -0.1014333331966299],
@@ -450,6 +451,29 @@ def test_a_rank_two_F_far_from_the_scale_is_not_called_rank_three(
     G = np.stack([F, np.diag([1.0, 2.0, 3.0]), F])
     with pytest.raises(InputError, match=r"rank 3 at indices \[1\]"):
         selfcal.shared_focal_from_fundamental(G, pp1, principal_point2=pp2)
+
+
+@pytest.mark.parametrize("numba", ["0", "1"])
+def test_a_rank_three_F_unbalanced_for_pixels_is_refused_on_every_path(
+        monkeypatch: pytest.MonkeyPatch, numba: str) -> None:
+    """A clearly rank-3 F (|det F| / ||F||^3 = 0.13) whose entries are all of one size: in the
+    frame conditioned for pixels at |pp| = 5000 it is rank 2 to 4e-8, and the numpy batch,
+    deciding there, returned IMAGINARY_FOCAL where one F raises. Every path raises now."""
+    if numba == "1":
+        if not fast.available():
+            pytest.skip("numba is not installed")
+        monkeypatch.setattr(fast, "MIN_BATCH", 1)
+    monkeypatch.setenv("SELFCAL_NUMBA", numba)
+    G = np.array([[-1.1257071150716462, 0.1799796326252272, 0.547786473636951],
+                  [-2.585255246928849, -0.36550605758260646, -0.12481421650383938],
+                  [-0.34522803859657514, 1.4862370475991464, -0.3619908418937466]])
+    pp = (4000.0, 3000.0)
+    with pytest.raises(InputError, match="rank 3"):
+        selfcal.shared_focal_from_fundamental(G, pp)
+    for solve in (lambda A: selfcal.shared_focal_from_fundamental(A, pp),
+                  lambda A: selfcal.focal_lengths_from_fundamental(A, pp, pp)):
+        with pytest.raises(InputError, match=r"rank 3 at indices \[1\]"):
+            solve(np.stack([KNOWN_F, G, KNOWN_F]))
 
 
 def test_rank_deficient_batch_names_the_items() -> None:

@@ -2,7 +2,7 @@
 batch ``(N, 3, 3)`` elementwise in chunks of :data:`CHUNK` matrices (numpy, no Python
 loop over N; compiled from 10^5 matrices when numba is installed), each chunk validated as
 it is read (:func:`~selfcal.focal.inputs.unit_chunk`,
-:func:`~selfcal.focal.inputs.clearly_rank3_conditioned`); with the default scale, one more
+:func:`~selfcal.focal.inputs.clearly_rank3`); with the default scale, one more
 pass at the estimate where it is far from the scale."""
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from .conditioning import prepare
 from .inputs import (
     FocalInputs,
     clearly_rank3,
-    clearly_rank3_conditioned,
     raise_rank3,
     single_entries,
     unit_chunk,
@@ -116,18 +115,16 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
         for start in range(0, n, CHUNK):
             sl = slice(start, min(start + CHUNK, n))
             F9 = buf[:, :sl.stop - start]  # this chunk's unit-scaled rows (the transpose)
-            norm2 = unit_chunk(Fv[sl].T, F, F9)
+            unit_chunk(Fv[sl].T, F, F9)
             args = [c if isinstance(c, float) else c[sl] for c in cols]
             s_sl = sv if isinstance(sv, float) else sv[sl]
+            # the check of the other paths, on the unit-scaled entries: the conditioned
+            # frame's determinant loses up to all its digits where F's entries are not
+            # balanced for pixels (|pp| far from the scale), both ways
+            bad = np.flatnonzero(clearly_rank3(*F9))
+            if bad.size:
+                raise_rank3(F, start + bad)
             c = prepare(NUMPY, F9, *args, s_sl)
-            flagged = np.flatnonzero(clearly_rank3_conditioned(c.dec, c.k2, s_sl, norm2))
-            if flagged.size:
-                # the conditioned determinant loses digits where |pp| is large against the
-                # scale: the flagged items are decided by the check of the other paths, the
-                # cofactor determinant of the unit-scaled entries
-                bad = flagged[clearly_rank3(*F9[:, flagged])]
-                if bad.size:
-                    raise_rank3(F, start + bad)
             v = evaluate(NUMPY, c, F9, s_sl, request, defer=defer)
             if not out:
                 out = {k: np.empty(n, dtype=_dtype(k, x))

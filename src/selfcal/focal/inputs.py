@@ -18,9 +18,8 @@ from ..validation import (
     rank_two_violation,
     require_finite,
 )
-from ._svd import Decomposition
 
-__all__ = ["FocalInputs", "as_F", "clearly_rank3", "clearly_rank3_conditioned", "raise_rank3",
+__all__ = ["FocalInputs", "as_F", "clearly_rank3", "raise_rank3",
            "single_entries", "single_points", "threshold_value", "unit_chunk",
            "validate_inputs"]
 
@@ -57,32 +56,17 @@ def _rank3_error(where: str = "") -> InputError:
                       f"(|det F| / ||F||^3 > {NOT_RANK_TWO:g})")
 
 
-def unit_chunk(F9: np.ndarray, F: np.ndarray, out: np.ndarray) -> np.ndarray:
+def unit_chunk(F9: np.ndarray, F: np.ndarray, out: np.ndarray) -> None:
     """Check a chunk ``F9`` (9, m) of the stack ``F`` (any strides: a transposed view) finite
     and divide each matrix by its largest magnitude, into ``out`` (9, m) (the kernels square
     entries; F is defined up to scale, so 1e-200 F and 1e160 F must not under- or overflow).
-    Returns ``||F9||_F^2`` per matrix, for :func:`clearly_rank3_conditioned`. Raises
-    InputError naming the bad entries. ``out`` is the caller's buffer, reused chunk after
+    Raises InputError naming the bad entries. ``out`` is the caller's buffer, reused chunk after
     chunk: a fresh (9, m) array per chunk costs more than the arithmetic (page faults)."""
     np.copyto(out, F9)  # the one strided read (it costs more than the arithmetic)
     top = np.maximum(out.max(axis=0), -out.min(axis=0))  # NaN propagates, inf reaches it
     if not np.isfinite(top).all():
         require_finite(F, "F")
     np.divide(out, np.where(top > 0.0, top, 1.0), out=out)
-    return np.einsum("ij,ij->j", out, out)
-
-
-def clearly_rank3_conditioned(dec: Decomposition, k2: Any, s: Any, norm2: Any) -> Any:
-    """:func:`clearly_rank3` of unit-scaled matrices from their conditioned decomposition,
-    without another pass over the entries: ``det S = det(F_s)^2`` from the cofactors of
-    ``S = F_s F_s^T`` the kernel has (``S11 A11 + S12 A12 + S13 A13``), and
-    ``det F = det(F_s) k^3 / s^4`` (``F_s = D T2^T F T1 D / k``, ``det D = s^2``,
-    ``det T = 1``). ``norm2`` is ``||F||_F^2`` of the unit-scaled F."""
-    A11, _, _, A12, A13, _ = dec.adj
-    det_s = dec.S11 * A11 + dec.S12 * A12 + dec.S13 * A13
-    s4 = s * s
-    s4 *= s4
-    return det_s * (k2 * k2 * k2) > _RANK3_LIMIT2 * (norm2 * norm2 * norm2) * (s4 * s4)
 
 
 def clearly_rank3(a11: Any, a12: Any, a13: Any, a21: Any, a22: Any, a23: Any, a31: Any,
