@@ -512,3 +512,18 @@ def test_one_F_and_a_batch_refuse_the_same_principal_points(pp: tuple, match: st
             selfcal.shared_focal_from_fundamental(G, pp)
         with pytest.raises(InputError, match=match):
             selfcal.focal_lengths_from_fundamental(G, (0.0, 0.0), pp)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"scale": 10**400}, "float64's range"), ({"threshold": 10**400}, "float64's range"),
+    ({"threshold": "0.001"}, "threshold: expected a number"),
+    ({"threshold": True}, "threshold: expected a number")])
+def test_one_F_and_a_batch_refuse_the_same_scale_and_threshold(kwargs: dict, match: str
+                                                               ) -> None:
+    """A Python integer beyond float64 as the scale or the threshold raised OverflowError on
+    one F (float() of it); a string or a boolean threshold was taken (float() takes them)."""
+    for G in (KNOWN_F, KNOWN_F[None]):
+        with pytest.raises(InputError, match=match):
+            selfcal.shared_focal_from_fundamental(G, (0.0, 0.0), **kwargs)
+        with pytest.raises(InputError, match=match):
+            selfcal.focal_lengths_from_fundamental(G, (0.0, 0.0), (0.0, 0.0), **kwargs)

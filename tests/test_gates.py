@@ -347,6 +347,10 @@ def test_object_arrays_of_numbers_are_numbers(matches):
     r_flt = estimate_fundamental(x1, x2, rng=0)
     assert r_obj.status == r_flt.status == Status.OK
     assert np.array_equal(r_obj.F, r_flt.F)
+    # numpy's timedelta64 counts as an integer to Python, not to us (NaT became -9.2e18)
+    for td in (np.timedelta64(5, "s"), np.timedelta64("NaT")):
+        with pytest.raises(InputError, match="expected numbers"):
+            estimate_fundamental(x1, np.array([[td, 1]] * len(x1), dtype=object))
 
 
 def test_complex_F_is_refused(perp):

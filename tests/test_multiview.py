@@ -3,6 +3,8 @@ sequences: an orbit that no pair can calibrate alone, and the critical motions."
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -140,6 +142,19 @@ def test_bad_options_are_input_errors():
         MultiViewOptions(sweep_fov_deg=(0.0,))
     with pytest.raises(InputError, match="rounds"):
         MultiViewOptions(rounds=0)
+    # these crashed (TypeError, ValueError, OverflowError)
+    for bad, match in ((60.0, "expected a sequence"), ((60, "x"), "got strings"),
+                       ((10**400,), "float64's range"), ([[30, 60]], "expected a flat")):
+        with pytest.raises(InputError, match=f"sweep_fov_deg: .*{match}"):
+            MultiViewOptions(sweep_fov_deg=bad)
+    with pytest.raises(InputError, match="sweep_distortion: expected a sequence"):
+        MultiViewOptions(sweep_distortion=0.1)
+    with pytest.raises(InputError, match="max_relative_std: .*float64's range"):
+        MultiViewOptions(max_relative_std=10**400)
+    # a generator is read once and kept as the tuple checked (dataclasses.replace reads it
+    # again)
+    opts = MultiViewOptions(sweep_fov_deg=(v for v in (30, 60)))
+    assert dataclasses.replace(opts).sweep_fov_deg == opts.sweep_fov_deg == (30.0, 60.0)
 
 
 @pytest.mark.slow

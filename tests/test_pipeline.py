@@ -288,6 +288,10 @@ def test_tracks_compact_sparse_ids_and_reject_duplicates():
         Tracks.from_table(np.vstack([table, table[:1]]))
     with pytest.raises(InputError, match="integer"):
         Tracks.from_table(table + [[0.5, 0, 0, 0]])
+    # ids are read as floats: beyond 2**53 they are not exact (2**64 became negative)
+    big = [[0, 2**64, 1.0, 2.0], [1, 2**64, 3.0, 4.0], [0, 1, 5.0, 6.0], [1, 1, 7.0, 8.0]]
+    with pytest.raises(InputError, match=r"point ids below 2\*\*53"):
+        Tracks.from_table(big)
     with pytest.raises(InputError, match="visibility"):
         Tracks.from_views([np.zeros((3, 2))] * 2, np.zeros((2, 3), dtype=bool))
 

@@ -126,10 +126,12 @@ class Tracks:
         cols = []
         for k, name in ((0, "view"), (1, "point")):
             c = arr[:, k]
-            bad = (c != np.round(c)) | (c < 0)
+            # ids are read as floats with the coordinates: exact up to 2**53
+            bad = (c != np.round(c)) | (c < 0) | (c >= 2.0 ** 53)
             if np.any(bad):
-                raise InputError(f"observations: expected non-negative integer {name} ids in "
-                                 f"the {name} column, got values such as {c[bad][:3]}")
+                raise InputError(f"observations: expected non-negative integer {name} ids "
+                                 f"below 2**53 in the {name} column, got values such as "
+                                 f"{c[bad][:3]}")
             cols.append(c.astype(np.int64))
         return cls.from_arrays(cols[0], cols[1], arr[:, 2:4])
 

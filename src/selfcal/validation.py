@@ -117,11 +117,13 @@ def _real_objects(raw: np.ndarray, a: object, name: str) -> np.ndarray:
     """An object array whose items are all real numbers (Python integers beyond int64, which
     numpy keeps as objects, or Fractions) as float64; any other object array unchanged."""
     items = raw.ravel()
-    if not items.size or not all(isinstance(x, numbers.Real) and not isinstance(x, bool)
+    if not items.size or not all(isinstance(x, numbers.Real)
+                                 and not isinstance(x, (bool, np.timedelta64))
                                  for x in items):
         return raw
     try:
-        return raw.astype(np.float64)
+        with np.errstate(over="ignore"):  # a long double beyond float64: inf, refused later
+            return raw.astype(np.float64)
     except OverflowError:
         raise InputError(f"{name}: expected numbers within float64's range (|x| < 1.8e308), "
                          f"got an integer too large ({_describe(a)})") from None
@@ -219,19 +221,22 @@ def as_vector(a: object, name: str, size: int) -> np.ndarray:
     return require_finite(arr, name)
 
 
-def _real_scalar(value: object) -> bool:
+def real_scalar(value: object) -> bool:
     """A real number (not a bool, string, complex or array)."""
     return (isinstance(value, (int, float, np.integer, np.floating))
             and not isinstance(value, (bool, np.bool_)))
 
 
 def as_positive(value: object, name: str) -> float:
-    if not _real_scalar(value):
+    if not real_scalar(value):
         raise InputError(f"{name}: expected a positive number, got {value!r}")
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise InputError(f"{name}: expected a positive number, got {value!r}") from None
+    except OverflowError:  # a Python integer beyond float64
+        raise InputError(f"{name}: expected a positive finite number, got an integer beyond "
+                         "float64's range") from None
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"{name}: expected a positive finite number, got {value!r}")
     return v
@@ -239,12 +244,12 @@ def as_positive(value: object, name: str) -> float:
 
 def as_probability(value: object, name: str, *, closed: bool = False) -> float:
     """A float strictly between 0 and 1 (in [0, 1] with ``closed``), else InputError."""
-    if not _real_scalar(value):
+    if not real_scalar(value):
         raise InputError(f"{name}: expected a number in (0, 1), got {value!r}")
     try:
         v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a number in (0, 1), got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{name}: expected a number in (0, 1), got {value!r:.40}") from None
     if closed and not (0.0 <= v <= 1.0):
         raise InputError(f"{name}: expected a number between 0 and 1, got {value!r}")
     if not closed and not (0.0 < v < 1.0):

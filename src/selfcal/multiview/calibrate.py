@@ -12,7 +12,7 @@ or multi-modal profile).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,7 +32,15 @@ from ..refinement import (
 )
 from ..results import Calibration, Diagnostics, ResultBase, Status
 from ..tracks import Tracks, as_tracks
-from ..validation import as_count, as_positive, as_rng, as_vector, choice
+from ..validation import (
+    as_count,
+    as_float_array,
+    as_positive,
+    as_rng,
+    as_vector,
+    choice,
+    require_finite,
+)
 from .motion import SequenceMotion, describe_motion
 
 __all__ = ["MultiViewOptions", "ViewsCalibration", "calibrate_views", "sweep_focal_lengths"]
@@ -113,16 +121,30 @@ class MultiViewOptions:
 
     def __post_init__(self) -> None:
         choice(self.camera_model, "camera_model", (*CAMERA_MODELS, "auto"))
-        lams = tuple(float(v) for v in self.sweep_distortion)
+        lams = _sweep(self.sweep_distortion, "sweep_distortion")
         if not lams or not all(-1.0 < v < 1.0 for v in lams):
             raise InputError(f"sweep_distortion: expected values in (-1, 1), got {lams}")
-        fovs = tuple(float(v) for v in self.sweep_fov_deg)
+        fovs = _sweep(self.sweep_fov_deg, "sweep_fov_deg")
         if not fovs or not all(0.0 < v < 180.0 for v in fovs):
             raise InputError(f"sweep_fov_deg: expected angles in (0, 180) degrees, got {fovs}")
+        # kept as the tuples checked: a generator given would be empty at its next reading
+        object.__setattr__(self, "sweep_distortion", lams)
+        object.__setattr__(self, "sweep_fov_deg", fovs)
         for name in ("registration_threshold", "max_relative_std"):
             as_positive(getattr(self, name), name)
         for name in ("min_registered_views", "rounds", "bundle_max_iterations", "max_tracks"):
             as_count(getattr(self, name), name)
+
+
+def _sweep(values: object, name: str) -> tuple[float, ...]:
+    """A sequence of numbers as a tuple of floats (InputError for a scalar or non-numbers)."""
+    if (isinstance(values, (str, bytes)) or not isinstance(values, Iterable)
+            or isinstance(values, np.ndarray) and values.ndim == 0):
+        raise InputError(f"{name}: expected a sequence of numbers, got {values!r:.40}")
+    arr = require_finite(as_float_array(tuple(values), name), name)
+    if arr.ndim != 1:
+        raise InputError(f"{name}: expected a flat sequence of numbers, got shape {arr.shape}")
+    return tuple(arr.tolist())
 
 
 @dataclass(frozen=True)
