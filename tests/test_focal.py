@@ -476,6 +476,30 @@ def test_a_rank_three_F_unbalanced_for_pixels_is_refused_on_every_path(
             solve(np.stack([KNOWN_F, G, KNOWN_F]))
 
 
+@pytest.mark.parametrize("scale", [1e-4, 1e-9])
+def test_a_scale_far_from_the_focal_lengths_is_blamed_not_F(scale: float) -> None:
+    """A rank-2 pixel F (f = 800 px) at a given scale of 1e-4 px is numerically rank 1 in the
+    conditioned frame; that was reported as a rank-1 F. A genuine rank-1 F still is."""
+    F = _pixel_F(800.0, (320.0, 240.0))
+    assert selfcal.shared_focal_from_fundamental(F, (320.0, 240.0)).f == pytest.approx(800.0)
+    with pytest.raises(InputError, match=r"scale: F is rank 2, but numerically rank 1"):
+        selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), scale=scale)
+    with pytest.raises(InputError, match=r"scale: .* at indices \[1\]"):
+        selfcal.focal_lengths_from_fundamental(np.stack([F, F]), (320.0, 240.0),
+                                               (320.0, 240.0), scale=np.array([800.0, scale]))
+    with pytest.raises(InputError, match=r"F: expected rank 2, .*rank 1\) at indices \[1\]"):
+        selfcal.shared_focal_from_fundamental(
+            np.stack([F, np.outer([1.0, 2.0, 3.0], [1.0, 0.0, 1.0])]), (320.0, 240.0))
+
+
+def _pixel_F(f: float, pp: tuple[float, float]) -> np.ndarray:
+    R = np.array([[0.9553, -0.0150, 0.2953], [0.0443, 0.9943, -0.0927], [-0.2923, 0.1058,
+                                                                          0.9506]])
+    U, _, Vt = np.linalg.svd(R)
+    Ki = np.linalg.inv(intrinsics(f, pp))
+    return Ki.T @ hat([1.0, 0.2, 0.1]) @ (U @ Vt) @ Ki
+
+
 def test_rank_deficient_batch_names_the_items() -> None:
     F = np.stack([KNOWN_F, np.outer([1.0, 2.0, 3.0], [1.0, 0.0, 1.0]), KNOWN_F])
     with pytest.raises(InputError, match=r"indices \[1\]"):

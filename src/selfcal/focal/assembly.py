@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..results import Diagnostics, FocalResult
+from ..validation import RANK_TOL
 from .classify import (
     NEWSAM_SCORES,
     OK,
@@ -70,14 +71,29 @@ def _singular_values(sv: Any) -> np.ndarray:
     return np.array(sv, dtype=np.float64)
 
 
-def _raise_rank(code: Any, batch: bool, failed: Any = None) -> None:
+def _raise_rank(code: Any, F: np.ndarray, scale: Any, batch: bool, failed: Any = None
+                ) -> None:
     """Raise for a rank-1 F: one F's ``code``, or a batch's codes at the indices ``failed``
-    (those not OK: rank 1 is among them, so the other items need no look)."""
+    (those not OK: rank 1 is among them, so the other items need no look). Rank 1 is decided
+    in the conditioned frame; an F whose own entries are rank 2 there was given a scale far
+    from its focal lengths, and the error says so."""
     bad = failed[code[failed] == RANK1] if batch else ([0] if code == RANK1 else [])
-    if len(bad):
-        where = f" at indices {bad[:10].tolist()}" if batch else ""
-        more = f" (and {len(bad) - 10} more)" if len(bad) > 10 else ""
-        raise InputError(f"F: expected rank 2, got a rank-deficient F (rank 1){where}{more}")
+    if not len(bad):
+        return
+    where = f" at indices {bad[:10].tolist()}" if batch else ""
+    more = f" (and {len(bad) - 10} more)" if len(bad) > 10 else ""
+    G = F[bad] if batch else F[None]
+    G = G / np.abs(G).max(axis=(1, 2), keepdims=True)
+    sv = np.linalg.svd(G, compute_uv=False)
+    own = sv[:, 1] > RANK_TOL * sv[:, 0]
+    if np.any(own):
+        s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (len(code),) if batch else ())
+        at = float(s[bad[np.argmax(own)]] if batch else s)
+        raise InputError(f"scale: F is rank 2, but numerically rank 1 in the frame "
+                         f"conditioned at scale = {at:.3g} px{where}{more}: the scale must be "
+                         "of the order of the focal lengths in pixels (default: half the sum "
+                         "of the principal points' distances from the origin)")
+    raise InputError(f"F: expected rank 2, got a rank-deficient F (rank 1){where}{more}")
 
 
 def _detail(code: int, v: Any, threshold: float) -> str:
@@ -146,7 +162,7 @@ def build_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Reque
                      if shared else _SCORES_TWO, request.threshold)
     code = v.code
     bad = np.flatnonzero(code != OK)
-    _raise_rank(code, True, bad)
+    _raise_rank(code, F, v.scale, True, bad)
     est = {}
     for k in ("f",) if shared else ("f1", "f2"):
         x = getattr(v, k)
@@ -175,7 +191,7 @@ def single_result(v: TwoFocalValues | SharedValues, F: np.ndarray, request: Requ
         status, config, msg = _OK_STATUS, None, _summary(v, request.method, solver, shared)
     else:
         if code == RANK1:
-            _raise_rank(code, False)
+            _raise_rank(code, F, v.scale, False)
         status, config, msg = OUTCOMES[code]
         detail = _detail(code, v, request.threshold)
         msg = f"{request.method}: {msg}" + (f" ({detail})" if detail else "")
