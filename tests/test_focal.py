@@ -456,8 +456,8 @@ def test_a_rank_two_F_far_from_the_scale_is_not_called_rank_three(
 @pytest.mark.parametrize("numba", ["0", "1"])
 def test_a_rank_three_F_unbalanced_for_pixels_is_refused_on_every_path(
         monkeypatch: pytest.MonkeyPatch, numba: str) -> None:
-    """A clearly rank-3 F (|det F| / ||F||^3 = 0.13) whose entries are all of one size: in the
-    frame conditioned for pixels at |pp| = 5000 it is rank 2 to 4e-8, and the numpy batch,
+    """A clearly rank-3 F (|det F| / ||F||^3 = 0.075) whose entries are all of one size: in the
+    frame conditioned for pixels at |pp| = 5000 it is rank 2 to 1e-8, and the numpy batch,
     deciding there, returned IMAGINARY_FOCAL where one F raises. Every path raises now."""
     if numba == "1":
         if not fast.available():
