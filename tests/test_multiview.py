@@ -143,11 +143,12 @@ def test_bad_options_are_input_errors():
     with pytest.raises(InputError, match="rounds"):
         MultiViewOptions(rounds=0)
     # these crashed (TypeError, ValueError, OverflowError)
-    for bad, match in ((60.0, "expected a sequence"), ((60, "x"), "got strings"),
-                       ((10**400,), "float64's range"), ([[30, 60]], "expected a flat")):
+    for bad, match in ((60.0, r"a flat sequence of numbers, got shape \(\)"),
+                       ((60, "x"), "got strings"), ((10**400,), "float64's range"),
+                       ([[30, 60]], r"a flat sequence of numbers, got shape \(1, 2\)")):
         with pytest.raises(InputError, match=f"sweep_fov_deg: .*{match}"):
             MultiViewOptions(sweep_fov_deg=bad)
-    with pytest.raises(InputError, match="sweep_distortion: expected a sequence"):
+    with pytest.raises(InputError, match="sweep_distortion: expected a flat sequence"):
         MultiViewOptions(sweep_distortion=0.1)
     with pytest.raises(InputError, match="max_relative_std: .*float64's range"):
         MultiViewOptions(max_relative_std=10**400)

@@ -221,22 +221,27 @@ def as_vector(a: object, name: str, size: int) -> np.ndarray:
     return require_finite(arr, name)
 
 
-def real_scalar(value: object) -> bool:
+def _real_scalar(value: object) -> bool:
     """A real number (not a bool, string, complex or array)."""
     return (isinstance(value, (int, float, np.integer, np.floating))
             and not isinstance(value, (bool, np.bool_)))
 
 
-def as_positive(value: object, name: str) -> float:
-    if not real_scalar(value):
-        raise InputError(f"{name}: expected a positive number, got {value!r}")
+def real_float(value: object, name: str, want: str) -> float:
+    """A real number (Python or numpy; not a bool, string, complex or array) as a float,
+    else InputError ``"{name}: expected {want}"``; also for a Python integer beyond
+    float64's range, which ``float()`` cannot convert."""
+    if not _real_scalar(value):  # float() would take "1" and True
+        raise InputError(f"{name}: expected {want}, got {value!r:.40}")
     try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: expected a positive number, got {value!r}") from None
-    except OverflowError:  # a Python integer beyond float64
-        raise InputError(f"{name}: expected a positive finite number, got an integer beyond "
-                         "float64's range") from None
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        raise InputError(f"{name}: expected {want}, got an integer beyond float64's "
+                         "range") from None
+
+
+def as_positive(value: object, name: str) -> float:
+    v = real_float(value, name, "a positive number")
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"{name}: expected a positive finite number, got {value!r}")
     return v
@@ -244,12 +249,7 @@ def as_positive(value: object, name: str) -> float:
 
 def as_probability(value: object, name: str, *, closed: bool = False) -> float:
     """A float strictly between 0 and 1 (in [0, 1] with ``closed``), else InputError."""
-    if not real_scalar(value):
-        raise InputError(f"{name}: expected a number in (0, 1), got {value!r}")
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{name}: expected a number in (0, 1), got {value!r:.40}") from None
+    v = real_float(value, name, "a number in (0, 1)")
     if closed and not (0.0 <= v <= 1.0):
         raise InputError(f"{name}: expected a number between 0 and 1, got {value!r}")
     if not closed and not (0.0 < v < 1.0):

@@ -16,7 +16,7 @@ from ..validation import (
     NOT_RANK_TWO,
     as_float_array,
     rank_two_violation,
-    real_scalar,
+    real_float,
     require_finite,
 )
 
@@ -160,10 +160,9 @@ def _scale_batch(scale: object, p1: np.ndarray, p2: np.ndarray, n: int) -> Any:
 
 
 def _explicit_scale(scale: object, n: int | None) -> Any:
-    if type(scale) is float and n is None:
-        if math.isfinite(scale) and scale > 0:  # type: ignore[operator]
-            return scale  # type: ignore[return-value]
-    elif type(scale) is int and n is None and 0 < scale < 2 ** 53:  # type: ignore[operator]
+    # the common case in plain Python; anything else (NaN, inf, a huge integer, an array)
+    # takes the array checks
+    if n is None and type(scale) in (int, float) and 0 < scale < 2.0 ** 53:  # type: ignore[operator]
         return float(scale)  # type: ignore[arg-type]
     a = require_finite(as_float_array(scale, "scale"), "scale")
     if not (a.shape == () or (n is not None and a.shape == (n,))):
@@ -225,13 +224,7 @@ def threshold_value(value: object, default: float) -> float:
     """A degeneracy threshold: a finite number >= 0, or ``default`` for None."""
     if value is None:
         return default
-    if not real_scalar(value):  # float() takes strings and booleans
-        raise InputError(f"threshold: expected a number >= 0, got {value!r:.40}")
-    try:
-        t = float(value)  # type: ignore[arg-type]
-    except OverflowError:  # a Python integer beyond float64
-        raise InputError("threshold: expected a finite number >= 0, got an integer beyond "
-                         "float64's range") from None
+    t = real_float(value, "threshold", "a number >= 0")
     if not math.isfinite(t) or t < 0:
         raise InputError(f"threshold: expected a finite number >= 0, got {value!r}")
     return t

@@ -12,7 +12,7 @@ or multi-modal profile).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -137,11 +137,10 @@ class MultiViewOptions:
 
 
 def _sweep(values: object, name: str) -> tuple[float, ...]:
-    """A sequence of numbers as a tuple of floats (InputError for a scalar or non-numbers)."""
-    if (isinstance(values, (str, bytes)) or not isinstance(values, Iterable)
-            or isinstance(values, np.ndarray) and values.ndim == 0):
-        raise InputError(f"{name}: expected a sequence of numbers, got {values!r:.40}")
-    arr = require_finite(as_float_array(tuple(values), name), name)
+    """A flat sequence of numbers as a tuple of floats (InputError for a number, nesting or
+    non-numbers); a generator is read once, here."""
+    arr = require_finite(as_float_array(
+        tuple(values) if isinstance(values, Iterator) else values, name), name)
     if arr.ndim != 1:
         raise InputError(f"{name}: expected a flat sequence of numbers, got shape {arr.shape}")
     return tuple(arr.tolist())
