@@ -247,24 +247,40 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     _, _, a13, _, _, a23, _, _, a33 = A
     nx, ny, nz = dec.n
     find, put = xp.find, xp.scatter
-    ww = nx * nx + ny * ny
+    # in place where a temporary is this function's own (a fresh array per operation costs
+    # as much as the arithmetic on a chunk)
+    ww = nx * nx
+    ww += ny * ny
     along = find(ww < 1e-30)  # rare: set item by item
     inv = xp.div(1.0, xp.sqrt(put(ww, along, 1.0)))
     e1x = put(ny * inv, along, 1.0)
-    e1y = put(-nx * inv, along, 0.0)
+    inv *= nx
+    e1y = put(-inv, along, 0.0)
     # e2 = n x e1 (e1z = 0)
     e2x = -nz * e1y
     e2y = nz * e1x
-    e2z = nx * e1y - ny * e1x
+    e2z = nx * e1y
+    e2z -= ny * e1x
     T = dec.trS - dec.lam3
-    Se1x = dec.S11 * e1x + dec.S12 * e1y
-    Se1y = dec.S12 * e1x + dec.S22 * e1y
-    Se1z = dec.S13 * e1x + dec.S23 * e1y
-    M11 = Se1x * e1x + Se1y * e1y
-    M12 = Se1x * e2x + Se1y * e2y + Se1z * e2z
-    d = 2.0 * M11 - T  # M11 - M22
-    zi = 2.0 * M12
-    c = xp.sqrt(d * d + zi * zi)  # s1^2 - s2^2
+    Se1x = dec.S11 * e1x
+    Se1x += dec.S12 * e1y
+    Se1y = dec.S12 * e1x
+    Se1y += dec.S22 * e1y
+    Se1z = dec.S13 * e1x
+    Se1z += dec.S23 * e1y
+    M11 = Se1x * e1x
+    M11 += Se1y * e1y
+    Se1x *= e2x
+    Se1y *= e2y
+    Se1z *= e2z
+    Se1x += Se1y
+    Se1x += Se1z  # M12
+    d = 2.0 * M11
+    d -= T  # M11 - M22
+    zi = 2.0 * Se1x
+    c = d * d
+    c += zi * zi
+    c = xp.sqrt(c)  # s1^2 - s2^2
     flat = find(c <= 0.0)  # rare
     cinv = put(xp.div(1.0, c), flat, 1.0)
     zr = put(d * cinv, flat, 1.0)
@@ -273,16 +289,34 @@ def plane_pairs(xp: Backend, A: tuple, dec: Decomposition) -> PlanePairs:
     # formula is used where it is well conditioned (|zr| near 1 loses the other one): cos t
     # where zr >= 0, |sin t| elsewhere, both sqrt((1 + |zr|) / 2) (one square root)
     pos = zr >= 0.0
-    h = xp.sqrt(0.5 * (1.0 + abs(zr)))
+    h = abs(zr)
+    h += 1.0
+    h *= 0.5
+    h = xp.sqrt(h)
     sn = xp.copysign(h, zi)
     other = xp.div(zi, 2.0 * xp.where(pos, h, sn))  # sin 2t / (2 cos t) or / (2 sin t)
     ct = xp.where(pos, h, other)
     st = xp.where(pos, other, sn)
     # components in (e1, e2): i3 -> (0, e2z); f3 -> (e1 . f3, e2 . f3)
-    b2 = e2z
-    a1 = e1x * a13 + e1y * a23
-    a2 = e2x * a13 + e2y * a23 + e2z * a33
-    nf3 = nx * a13 + ny * a23 + nz * a33
-    return PlanePairs(s1sq=0.5 * (T + c), s2sq=0.5 * (T - c), T=T, u1z=st * b2, u2z=ct * b2,
-                      a1=ct * a1 + st * a2, a2=ct * a2 - st * a1, F33=a33 - nf3 * nz,
+    a1 = e1x * a13
+    a1 += e1y * a23
+    a2 = e2x * a13
+    a2 += e2y * a23
+    a2 += e2z * a33
+    nf3 = nx * a13
+    nf3 += ny * a23
+    nf3 += nz * a33
+    r1 = ct * a1
+    r1 += st * a2
+    a2 *= ct
+    a2 -= st * a1
+    F33 = nf3 * nz
+    F33 = a33 - F33
+    s1sq = T + c
+    s1sq *= 0.5
+    c -= T
+    c *= -0.5  # (T - c) / 2
+    st *= e2z
+    ct *= e2z
+    return PlanePairs(s1sq=s1sq, s2sq=c, T=T, u1z=st, u2z=ct, a1=r1, a2=a2, F33=F33,
                       nf3=nf3)

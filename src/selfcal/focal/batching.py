@@ -25,8 +25,10 @@ from .inputs import (
 
 __all__ = ["CHUNK", "solve", "solve_floats", "solve_one"]
 
-#: Matrices per elementwise pass: the working set stays in the L2 cache.
-CHUNK = 8192
+#: Matrices per elementwise pass: a chunk runs ~500 numpy operations, whose fixed cost per
+#: call 16384 amortizes better than 8192 (5-8 % faster, shared methods, 10^5 and 10^6 F;
+#: 32768 is slower again: the working set leaves the L2 cache).
+CHUNK = 16384
 
 Values = TwoFocalValues | SharedValues
 

@@ -20,9 +20,9 @@ from .newsam import (
     Factors,
     degeneracy_factors,
     factors_of_pairs,
-    skew_score,
     solve_shared_quadratic,
     translation_score,
+    translation_scores,
     two_focal_closed_form,
 )
 from .outcomes import Outcome
@@ -228,8 +228,7 @@ def shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Facto
     # one camera: the whole symmetric part, first order in the rotation for any motion; R = I
     # seen by two different cameras keeps an exactly skew upper-left block
     r = rho(xp, fsq, valid)
-    translation = skew_score(xp, A, r)
-    block = translation_score(xp, A, r)
+    translation, block = translation_scores(xp, A, r)
     pure = ((translation < SKEW_THRESHOLD) | (block < TRANSLATION_BLOCK_THRESHOLD)
             | ((block < TRANSLATION_THRESHOLD) & (translation < SKEW_GUARD)))
     fix = degenerate | ambiguous | pure | dec.rank1 | flat

@@ -51,7 +51,7 @@ from .thresholds import LINEAR_TOL
 __all__ = ["Factors", "SharedRoots", "degeneracy_factors", "factors_of_pairs",
            "newsam_focal_squared", "newsam_linear_system", "newsam_shared_focal_squared",
            "shared_quadratic", "shared_quadratic_terms", "skew_score", "solve_shared_quadratic",
-           "translation_score", "two_focal_closed_form"]
+           "translation_score", "translation_scores", "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -116,20 +116,48 @@ def factors_of_pairs(xp: Backend, A: tuple, dec: Decomposition, nf3: Any, D28: A
     return Factors(D28, D29, nf3, T, abs(D28) * inv, abs(D29) * inv)
 
 
+def translation_scores(xp: Backend, A: tuple, rho: Any = 1.0) -> tuple[Any, Any]:
+    """``(skew, block)``: :func:`skew_score` and :func:`translation_score` of a conditioned F
+    at once (they share the entries of ``B = diag(rho, rho, 1) A diag(rho, rho, 1)``, its
+    squares and its norm, which is also the block score's denominator)."""
+    a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
+    r2 = rho * rho
+    b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
+    b13, b23, b31, b32 = rho * a13, rho * a23, rho * a31, rho * a32
+    p12, p13, p23 = b12 + b21, b13 + b31, b23 + b32
+    d = b11 * b11
+    d += b22 * b22  # the diagonal of the block; in place where a temporary is our own
+    q33 = a33 * a33
+    dq = d + q33
+    s12 = p12 * p12
+    p13 *= p13
+    p13 += p23 * p23
+    p13 += s12
+    p13 *= 2.0
+    p13 += 4.0 * dq  # 4 |diag|^2 + 2 |off-diagonal sums|^2: |B + B^T|^2
+    norm = b12 * b12
+    norm += b13 * b13
+    norm += b21 * b21
+    norm += b23 * b23
+    norm += b31 * b31
+    norm += b32 * b32
+    norm += dq  # |B|^2
+    inv = xp.div(1.0, norm)
+    p13 *= inv
+    s12 *= 0.5
+    d += s12
+    d += q33
+    d *= inv
+    return 0.5 * xp.sqrt(p13), xp.sqrt(d) * _SQRT2
+
+
 def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     """Norm of the diagonal and of the symmetric part of the upper-left block of a conditioned
     F, relative to ``||F||``, after rescaling pixels by ``1 / rho`` (``rho`` = the focal
     length in conditioned units, so that no block is scaled away): zero for a pure translation
     (R = I) whatever the focal lengths, as ``K2^-T [t]x K1^-1`` has that pattern at every
-    scale; about the rotation angle otherwise."""
-    a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
-    r2 = rho * rho
-    r4 = r2 * r2
-    q11, q22, q33, p12 = a11 * a11, a22 * a22, a33 * a33, a12 + a21
-    tl = r4 * (q11 + a12 * a12 + a21 * a21 + q22)
-    off = r2 * (a13 * a13 + a23 * a23 + a31 * a31 + a32 * a32)
-    pt = r4 * (q11 + q22 + 0.5 * p12 * p12) + q33
-    return xp.sqrt(xp.div(pt, tl + off + q33)) * _SQRT2
+    scale; about the rotation angle otherwise (see :func:`translation_scores`)."""
+    return translation_scores(xp, A, rho)[1]
 
 
 def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
@@ -140,17 +168,9 @@ def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     adds a symmetric part of first order in ``theta`` for any translation direction (about
     ``theta / 2`` in radians). :func:`translation_score` looks only at the upper-left block
     (so that it also holds for two focal lengths), where forward motion with a pan is
-    second order: a 10-degree pan scored 0.015 there and was called a pure translation."""
-    a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
-    r2 = rho * rho
-    b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
-    b13, b23, b31, b32 = rho * a13, rho * a23, rho * a31, rho * a32
-    q11, q22, q33 = b11 * b11, b22 * b22, a33 * a33
-    p12, p13, p23 = b12 + b21, b13 + b31, b23 + b32
-    sym = 4.0 * (q11 + q22 + q33) + 2.0 * (p12 * p12 + p13 * p13 + p23 * p23)
-    norm = (q11 + b12 * b12 + b13 * b13 + b21 * b21 + q22 + b23 * b23
-            + b31 * b31 + b32 * b32 + q33)
-    return 0.5 * xp.sqrt(xp.div(sym, norm))
+    second order: a 10-degree pan scored 0.015 there and was called a pure translation
+    (see :func:`translation_scores`)."""
+    return translation_scores(xp, A, rho)[0]
 
 
 def two_focal_closed_form(xp: Backend, A: tuple, dec: Decomposition, fac: Factors
@@ -225,10 +245,20 @@ def shared_quadratic_terms(pp: PlanePairs) -> tuple[Any, Any, Any, Any, Any]:
     """:func:`shared_quadratic` and the mu-coefficients of the diagonal of (36) it is the
     difference of, ``p1 = s1^2 u1z^2 + (u1 . f3)^2`` and ``p2`` (for
     :func:`kruppa_residual`)."""
-    a = (pp.u1z * pp.a1 - pp.u2z * pp.a2) * pp.F33
-    p1 = pp.s1sq * pp.u1z * pp.u1z + pp.a1 * pp.a1
-    q2, a22 = pp.s2sq * pp.u2z * pp.u2z, pp.a2 * pp.a2
-    return a, p1 - q2 - a22, pp.s1sq - pp.s2sq, p1, q2 + a22
+    # in place where a temporary is this function's own (as in plane_pairs)
+    a = pp.u1z * pp.a1
+    a -= pp.u2z * pp.a2
+    a *= pp.F33
+    p1 = pp.s1sq * pp.u1z
+    p1 *= pp.u1z
+    p1 += pp.a1 * pp.a1
+    q2 = pp.s2sq * pp.u2z
+    q2 *= pp.u2z
+    a22 = pp.a2 * pp.a2
+    b = p1 - q2
+    b -= a22
+    q2 += a22  # p2
+    return a, b, pp.s1sq - pp.s2sq, p1, q2
 
 
 def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any, p1: Any, p2: Any) -> Any:
@@ -241,12 +271,30 @@ def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any, p1: Any, p2: Any) -> A
     """
     uu = pp.u1z * pp.u2z
     aa = pp.a1 * pp.a2
-    e12 = mu * (pp.s1sq * uu + aa + mu * pp.a1 * pp.u2z * pp.F33)
-    e21 = mu * (pp.s2sq * uu + aa + mu * pp.u1z * pp.a2 * pp.F33)
-    mm = mu * mu
-    d11 = pp.s1sq + mu * p1 + (mm * pp.u1z * pp.a1 * pp.F33)
-    d22 = pp.s2sq + mu * p2 + (mm * pp.u2z * pp.a2 * pp.F33)
-    return xp.div(abs(e12) + abs(e21), abs(d11) + abs(d22))
+    g = mu * pp.F33  # in place where a temporary is this function's own
+    g1 = g * pp.a1  # mu F33 a1
+    g2 = g * pp.a2
+    e12 = pp.s1sq * uu
+    e12 += aa
+    e12 += g1 * pp.u2z
+    e12 *= mu
+    e21 = pp.s2sq * uu
+    e21 += aa
+    e21 += g2 * pp.u1z
+    e21 *= mu
+    g1 *= pp.u1z
+    g1 += p1
+    g1 *= mu
+    g1 += pp.s1sq  # d11 = s1^2 + mu p1 + mu^2 u1z a1 F33
+    g2 *= pp.u2z
+    g2 += p2
+    g2 *= mu
+    g2 += pp.s2sq
+    e12 = abs(e12)
+    e12 += abs(e21)
+    g1 = abs(g1)
+    g1 += abs(g2)
+    return xp.div(e12, g1)
 
 
 def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINEAR_TOL
@@ -270,9 +318,15 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     a, b, c, p1, p2 = shared_quadratic_terms(pp)
     nan = xp.nan
     find, t, put = xp.find, xp.take, xp.scatter
-    lin = abs(a) <= linear_tol * (abs(b) + abs(c))
-    disc = b * b - 4.0 * a * c
-    q = -0.5 * (b + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b))
+    lin = abs(b)  # in place where a temporary is this function's own
+    lin += abs(c)
+    lin *= linear_tol
+    lin = abs(a) <= lin
+    disc = b * b
+    disc -= 4.0 * a * c
+    q = xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b)
+    q += b
+    q *= -0.5
     r_a = xp.div(q, a)
     # the rare cases item by item: q = 0, complex roots (NaN), the linear equation
     idx = find(q == 0.0)

@@ -74,24 +74,43 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     u1z, u2z = pp.u1z, pp.u2z
     v1z = xp.div(pp.a1, s1)
     v2z = xp.div(pp.a2, s2)
-    common = s1 * u1z * v1z + s2 * u2z * v2z
-    A1 = s2 * v1z * v2z * (1.0 - u2z * u2z) + s1 * u1z * u2z * (1.0 - v1z * v1z)
+    # the squares and products once; in place where a temporary is this function's own
+    uu1, uu2, vv1, vv2 = u1z * u1z, u2z * u2z, v1z * v1z, v2z * v2z
+    uu, vv = u1z * u2z, v1z * v2z
+    p1, q1 = 1.0 - uu1, 1.0 - vv1
+    p2, q2 = 1.0 - uu2, 1.0 - vv2
+    common = s1 * u1z * v1z
+    common += s2 * u2z * v2z
+    A1 = s2 * vv * p2
+    A1 += s1 * uu * q1
     B1 = u2z * v1z * common
-    A2 = s2 * u1z * u2z * (1.0 - v2z * v2z) + s1 * v1z * v2z * (1.0 - u1z * u1z)
+    A2 = s2 * uu * q2
+    A2 += s1 * vv * p1
     B2 = u1z * v2z * common
-    norm2 = A1 * A1 + A2 * A2
+    norm2 = A1 * A1
+    norm2 += A2 * A2
     lin_score = xp.sqrt(xp.div(norm2, pp.T))
-    coef = xp.sqrt(norm2 + B1 * B1 + B2 * B2)
+    coef = B1 * B1
+    coef += B2 * B2
+    coef += norm2
+    coef = xp.sqrt(coef)
 
     def lin_res(x: Any, A1: Any, B1: Any, A2: Any, B2: Any, coef: Any) -> Any:
         return xp.div(abs(A1 * x + B1) + abs(A2 * x + B2), coef)
 
     # quadratic: s1^2 (x p1 + u1z^2)(x q1 + v1z^2) = s2^2 (x p2 + u2z^2)(x q2 + v2z^2)
-    p1, q1 = 1.0 - u1z * u1z, 1.0 - v1z * v1z
-    p2, q2 = 1.0 - u2z * u2z, 1.0 - v2z * v2z
-    c2 = pp.s1sq * p1 * q1 - pp.s2sq * p2 * q2
-    c1 = pp.s1sq * (p1 * v1z * v1z + q1 * u1z * u1z) - pp.s2sq * (p2 * v2z * v2z + q2 * u2z * u2z)
-    c0 = pp.s1sq * u1z * u1z * v1z * v1z - pp.s2sq * u2z * u2z * v2z * v2z
+    c2 = pp.s1sq * p1 * q1
+    c2 -= pp.s2sq * p2 * q2
+    p1 *= vv1
+    p1 += q1 * uu1
+    p2 *= vv2
+    p2 += q2 * uu2
+    c1 = pp.s1sq * p1
+    c1 -= pp.s2sq * p2
+    uu1 *= vv1
+    uu2 *= vv2
+    c0 = pp.s1sq * uu1
+    c0 -= pp.s2sq * uu2
     lin = abs(c2) <= linear_tol * (abs(c1) + abs(c0))
     disc = c1 * c1 - 4.0 * c2 * c0
     q = -0.5 * (c1 + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1))
