@@ -155,9 +155,15 @@ def residual_squared(A: tuple, n: tuple) -> Any:
     """``|F^T n|^2``: ``s3^2`` for the exact u3, with a rounding floor ~ ``(eps s1)^2``."""
     a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
     nx, ny, nz = n
-    w1 = a11 * nx + a21 * ny + a31 * nz
-    w2 = a12 * nx + a22 * ny + a32 * nz
-    w3 = a13 * nx + a23 * ny + a33 * nz
+    w1 = a11 * nx  # in place where a temporary is this function's own
+    w1 += a21 * ny
+    w1 += a31 * nz
+    w2 = a12 * nx
+    w2 += a22 * ny
+    w2 += a32 * nz
+    w3 = a13 * nx
+    w3 += a23 * ny
+    w3 += a33 * nz
     w1 *= w1
     w1 += w2 * w2
     w1 += w3 * w3

@@ -39,11 +39,19 @@ def condition(xp: Backend, F9: Any, p1x: Any, p1y: Any, p2x: Any, p2y: Any, s: A
               ) -> tuple[tuple, Any]:
     """The nine entries of ``F_s`` and ``k^2`` (module docstring)."""
     a11, a12, a13, a21, a22, a23, a31, a32, a33 = F9
-    a13 = a11 * p1x + a12 * p1y + a13
-    a23 = a21 * p1x + a22 * p1y + a23
-    a33 = a31 * p1x + a32 * p1y + a33
+    # in place where a temporary is this function's own (the entries are the caller's)
+    t13 = a11 * p1x
+    t13 += a12 * p1y
+    t13 += a13
+    t23 = a21 * p1x
+    t23 += a22 * p1y
+    t23 += a23
+    t33 = a31 * p1x
+    t33 += a32 * p1y
+    t33 += a33
     a31 = a31 + p2x * a11 + p2y * a21
     a32 = a32 + p2x * a12 + p2y * a22
+    a13, a23, a33 = t13, t23, t33
     a33 += p2x * a13 + p2y * a23
     a13 *= s
     a23 *= s

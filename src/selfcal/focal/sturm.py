@@ -96,7 +96,13 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     coef = xp.sqrt(coef)
 
     def lin_res(x: Any, A1: Any, B1: Any, A2: Any, B2: Any, coef: Any) -> Any:
-        return xp.div(abs(A1 * x + B1) + abs(A2 * x + B2), coef)
+        r1 = A1 * x
+        r1 += B1
+        r2 = A2 * x
+        r2 += B2
+        r1 = abs(r1)
+        r1 += abs(r2)
+        return xp.div(r1, coef)
 
     # quadratic: s1^2 (x p1 + u1z^2)(x q1 + v1z^2) = s2^2 (x p2 + u2z^2)(x q2 + v2z^2)
     c2 = pp.s1sq * p1 * q1
@@ -111,9 +117,15 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     uu2 *= vv2
     c0 = pp.s1sq * uu1
     c0 -= pp.s2sq * uu2
-    lin = abs(c2) <= linear_tol * (abs(c1) + abs(c0))
-    disc = c1 * c1 - 4.0 * c2 * c0
-    q = -0.5 * (c1 + xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1))
+    lin = abs(c1)
+    lin += abs(c0)
+    lin *= linear_tol
+    lin = abs(c2) <= lin
+    disc = c1 * c1
+    disc -= 4.0 * c2 * c0
+    q = xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1)
+    q += c1
+    q *= -0.5
     real = disc >= 0.0
     find, t, put = xp.find, xp.take, xp.scatter
     # complex roots (NaN) and the linear equation, item by item (rare)
