@@ -25,7 +25,9 @@ Tables:
   with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled
   (``first_call_s``: the first call of the process, a load from numba's on-disk cache when
   it holds the loop, else its compilation); and one F per call on Python floats and, with
-  numba, compiled (``us_per_solve`` is its latency). Every path is single-threaded, i.e. one
+  numba, compiled (``SELFCAL_NUMBA=1``; ``us_per_solve`` is its latency) and with the default
+  setting after the process's first ``fast.SWITCH_CALLS`` calls of the method
+  (``per call default``: compiled from there on). Every path is single-threaded, i.e. one
   core. Best of 5 runs. PoseLib is timed before every group of rows
   and every ratio uses its best rate of the whole run (on a shared machine a slow PoseLib
   measurement would otherwise inflate the ratios of its group).
@@ -316,9 +318,16 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) ->
             os.environ["SELFCAL_NUMBA"] = "0"
             row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call))
             os.environ["SELFCAL_NUMBA"] = "1"
-            if fast.single_enabled():
+            if fast.single_available():
                 row("per call numba", label, n_call,
                     _best_rate(partial(_each, call, Fc), n_call))
+                # the default setting, once the process has made SWITCH_CALLS calls
+                del os.environ["SELFCAL_NUMBA"]
+                for _ in range(-(-fast.SWITCH_CALLS // n_call)):
+                    _each(call, Fc)
+                row("per call default", label, n_call,
+                    _best_rate(partial(_each, call, Fc), n_call),
+                    after_calls=fast.SWITCH_CALLS)
     finally:
         if previous is None:
             os.environ.pop("SELFCAL_NUMBA", None)

@@ -343,15 +343,60 @@ def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
             p.write_text(text)
 
 
-def test_one_F_runs_compiled_only_on_request(monkeypatch: pytest.MonkeyPatch) -> None:
-    """By default (and with SELFCAL_NUMBA=0) one F stays on Python floats; SELFCAL_NUMBA=1
-    asks for the compiled kernel where numba can cache it."""
+def test_one_F_switches_to_the_compiled_kernel_after_its_calls(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """By default one F stays on Python floats until the SWITCH_CALLS-th call of its method
+    in the process, then runs compiled where numba can cache (each method counted alone);
+    SELFCAL_NUMBA=0 keeps it on floats and does not count, SELFCAL_NUMBA=1 asks for the
+    kernel from the first call."""
+    two, shared = Request(False, "newsam", 0.005), Request(True, "sturm", 1e-3)
+    monkeypatch.setattr(fast, "SWITCH_CALLS", 3)
+    monkeypatch.setattr(fast, "_CALLS", dict.fromkeys(fast._CALLS, 0))
     monkeypatch.delenv("SELFCAL_NUMBA", raising=False)
-    assert not fast.single_enabled()
+    assert [fast.single_enabled(two) for _ in range(2)] == [False, False]
+    assert not fast.single_enabled(shared)  # its own count
     monkeypatch.setenv("SELFCAL_NUMBA", "0")
-    assert not fast.single_enabled()
+    assert [fast.single_enabled(two) for _ in range(3)] == [False] * 3
+    monkeypatch.delenv("SELFCAL_NUMBA")
+    assert fast.single_enabled(two) == fast.single_available()  # its third call
+    assert fast.single_enabled(two) == fast.single_available()
+    assert not fast.single_enabled(shared)
     monkeypatch.setenv("SELFCAL_NUMBA", "1")
-    assert fast.single_enabled() == fast.single_available()
+    assert fast.single_enabled(Request(True, "newsam", 1e-3)) == fast.single_available()
+
+
+@pytest.mark.skipif(not fast.single_available(), reason="numba is not installed or cannot cache")
+@pytest.mark.parametrize("shared, method", METHODS)
+def test_the_default_switch_runs_the_kernel_for_the_same_results(
+        shared: bool, method: str, rng: np.random.Generator,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """After the switch (default settings) one F goes through the compiled kernel, and its
+    results are the float path's to 1e-12."""
+    c = _hard_batch(rng, shared, n=160)
+    items = [(c["F"][i], tuple(c["pp1"][i]), tuple(c["pp2"][i])) for i in range(0, 160, 4)]
+    monkeypatch.setenv("SELFCAL_NUMBA", "0")
+    ref = [_single(shared, method, *item) for item in items]
+    monkeypatch.delenv("SELFCAL_NUMBA")
+    monkeypatch.setattr(fast, "SWITCH_CALLS", 11)
+    monkeypatch.setattr(fast, "_CALLS", dict.fromkeys(fast._CALLS, 0))
+    kernel_calls = []
+    solve_single = fast.solve_single
+
+    def spy(*args: object) -> object:
+        kernel_calls.append(1)
+        return solve_single(*args)
+
+    monkeypatch.setattr(fast, "solve_single", spy)
+    for i, item in enumerate(items):  # every kind of item of _hard_batch
+        got = _single(shared, method, *item)
+        assert len(kernel_calls) == max(0, i - 9), i
+        assert got.status == ref[i].status, i
+        assert got.diagnostics.message == ref[i].diagnostics.message, i
+        for name in ("f1", "f2"):
+            a, b = getattr(got, name), getattr(ref[i], name)
+            assert (a is None) == (b is None), (i, name)
+            if a is not None:
+                assert rel(a, b) <= IDENTICAL, (i, name)
 
 
 @pytest.mark.skipif(not fast.single_available(), reason="numba is not installed or cannot cache")

@@ -48,7 +48,7 @@ def solve_one(F: np.ndarray, p1: tuple[float, float], p2: tuple[float, float], s
     """The record of one F (a float64 (3, 3) array, entries not yet checked) with validated
     principal points and scale: compiled where :func:`selfcal.focal.fast.single_enabled`
     and the kernel decides, else on Python floats."""
-    if fast.single_enabled():  # the kernel checks the entries
+    if fast.single_enabled(request):  # the kernel checks the entries
         v = fast.solve_single(F, p1, p2, s, auto_scale, request)
         if v is not None:
             return v

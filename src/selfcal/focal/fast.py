@@ -14,8 +14,9 @@ cache, so the compilation (about a minute per method) is paid once per machine a
 version, not per process. Matrices that need power steps or LAPACK (a rank-3 F) are handed
 back to the numpy or float path, as are all calls when numba is not installed, batches below
 :data:`MIN_BATCH`, and everything when the environment variable ``SELFCAL_NUMBA=0`` is set.
-One F per call runs compiled only with ``SELFCAL_NUMBA=1`` (and a writable cache
-directory): see :func:`single_enabled`.
+One F per call runs compiled from the first call with ``SELFCAL_NUMBA=1``, and by
+default once a process has solved :data:`SWITCH_CALLS` F of a method one at a time (and
+numba can cache): see :func:`single_enabled`.
 """
 
 from __future__ import annotations
@@ -30,11 +31,17 @@ from ..validation import require_finite
 from . import inputs
 from .classify import NEWSAM_SCORES, OK, STURM_SCORES, Request, SharedValues, TwoFocalValues
 
-__all__ = ["MIN_BATCH", "available", "enabled", "single_available", "single_enabled",
-           "solve_compiled", "solve_single"]
+__all__ = ["MIN_BATCH", "SWITCH_CALLS", "available", "enabled", "single_available",
+           "single_enabled", "solve_compiled", "solve_single"]
 
 #: Batches below this run on numpy: the one-time compilation (seconds) would dominate.
 MIN_BATCH = 100_000
+#: By default one F per call switches to the compiled kernel of its method at this call of
+#: the process: by then the float path has taken about what the switch costs once (numba's
+#: import and the kernel's load from its cache, ~0.3 s), so a process pays at most about
+#: twice the better of the two choices, and one that solves a few F (the CLI) never imports
+#: numba. After the switch one F takes ~13 us instead of 30-55 us.
+SWITCH_CALLS = 10_000
 _TWO = len(TwoFocalValues._fields) - 4  # the float values (no code, far, scale, sv)
 _SHARED = len(SharedValues._fields) - 4 - len(NEWSAM_SCORES) - len(STURM_SCORES)
 
@@ -52,28 +59,23 @@ def available() -> bool:
 # os.environ.get of a missing variable raises and catches a KeyError (1 us, a tenth of one
 # F's call); the bytes mapping behind os.environ answers in 50 ns and follows its updates
 _ENV = getattr(os.environ, "_data", None)
-_KEY: Any = os.environ.encodekey("SELFCAL_NUMBA") if _ENV is not None else None  # type: ignore[attr-defined]
-_OFF = os.environ.encodevalue("0") if _ENV is not None else None  # type: ignore[attr-defined]
-_ON = os.environ.encodevalue("1") if _ENV is not None else None  # type: ignore[attr-defined]
+if _ENV is not None:
+    _KEY: Any = os.environ.encodekey("SELFCAL_NUMBA")  # type: ignore[attr-defined]
+    _OFF: Any = os.environ.encodevalue("0")  # type: ignore[attr-defined]
+    _ON: Any = os.environ.encodevalue("1")  # type: ignore[attr-defined]
+else:  # another platform's os.environ: its own get
+    _KEY, _OFF, _ON = "SELFCAL_NUMBA", "0", "1"
 
 
-def _switched_off() -> bool:
-    """``SELFCAL_NUMBA=0`` in the environment (read at every call)."""
-    if _ENV is None:
-        return os.environ.get("SELFCAL_NUMBA", "") == "0"
-    return _ENV.get(_KEY) == _OFF
-
-
-def _switched_on() -> bool:
-    """``SELFCAL_NUMBA=1`` in the environment (read at every call)."""
-    if _ENV is None:
-        return os.environ.get("SELFCAL_NUMBA", "") == "1"
-    return _ENV.get(_KEY) == _ON
+def _setting() -> Any:
+    """``SELFCAL_NUMBA`` as the environment holds it (``_ON``, ``_OFF``, other or None), read
+    at every call."""
+    return _ENV.get(_KEY) if _ENV is not None else os.environ.get(_KEY)
 
 
 def enabled(n: int) -> bool:
     """Whether a batch of ``n`` runs compiled."""
-    return n >= MIN_BATCH and not _switched_off() and available()
+    return n >= MIN_BATCH and _setting() != _OFF and available()
 
 
 def single_available() -> bool:
@@ -83,12 +85,25 @@ def single_available() -> bool:
     return available() and _module().CACHED
 
 
-def single_enabled() -> bool:
-    """Whether one F per call runs compiled: only on request (``SELFCAL_NUMBA=1``) and where
-    :func:`single_available`. By default one F stays on Python floats: a process that
-    solves a few F (the CLI) would otherwise pay numba's import (0.4 s) and, the first time
-    on a machine, up to a minute of compilation, to save about 20 us per F."""
-    return _switched_on() and single_available()
+_KEYS = {(False, "newsam"): "two_newsam", (False, "bougnoux"): "two_bougnoux",
+         (True, "newsam"): "newsam", (True, "sturm"): "sturm"}
+_CALLS = dict.fromkeys(_KEYS.values(), 0)  # one-F calls of each method in this process
+
+
+def single_enabled(request: Request) -> bool:
+    """Whether this one-F call of ``request`` runs compiled (each call counts): with
+    ``SELFCAL_NUMBA=1`` always, with ``SELFCAL_NUMBA=0`` never, by default from the
+    :data:`SWITCH_CALLS`-th call of its method in this process on; in every case only where
+    :func:`single_available`. The first switch on a machine compiles the method's kernel
+    (10-15 s, once per machine and kernel version, then kept in numba's cache)."""
+    value = _setting()
+    if value == _ON:
+        return single_available()
+    if value == _OFF:
+        return False
+    key = _KEYS[request.shared_focal, request.method]
+    n = _CALLS[key] = _CALLS[key] + 1
+    return n >= SWITCH_CALLS and single_available()
 
 
 @functools.cache
@@ -98,8 +113,6 @@ def _module() -> Any:
     return _loops
 
 
-_KEYS = {(False, "newsam"): "two_newsam", (False, "bougnoux"): "two_bougnoux",
-         (True, "newsam"): "newsam", (True, "sturm"): "sturm"}
 
 
 def _names(request: Request) -> tuple[tuple[str, ...], str]:
