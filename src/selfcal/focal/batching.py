@@ -103,6 +103,19 @@ def _solve_chunks(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request
     return kind(**fields), again
 
 
+def _outputs(v: Values, n: int) -> dict[str, np.ndarray]:
+    """Arrays of ``n`` for the fields of the chunk record ``v``, the scale included: the
+    float ones rows of one block, as the compiled loops write them. Separate arrays of 10^6 each
+    start and end off the kernel's 2 MB page boundaries, and their 4 kB pages faulted in
+    cost ~20 ns per F (measured: 9300 faults per call of 10^6 against ~300)."""
+    kinds = {k: _dtype(k, x) for k, x in v._asdict().items() if x is not None}
+    floats = [k for k, d in kinds.items() if d is np.float64]
+    block = np.empty((len(floats), n))
+    out = dict(zip(floats, block))
+    out.update((k, np.empty(n, dtype=d)) for k, d in kinds.items() if d is not np.float64)
+    return out
+
+
 def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request: Request,
                  defer: bool = True) -> Values:
     """The kernel record of a batch on numpy, chunk by chunk; the possibly degenerate items
@@ -129,11 +142,9 @@ def _solve_numpy(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, request:
             c = prepare(NUMPY, F9, *args, s_sl)
             v = evaluate(NUMPY, c, F9, s_sl, request, defer=defer)
             if not out:
-                out = {k: np.empty(n, dtype=_dtype(k, x))
-                       for k, x in v._asdict().items() if x is not None and k != "scale"}
+                out = _outputs(v, n)
             for k, a in out.items():
                 a[sl] = getattr(v, k)
-    out["scale"] = np.broadcast_to(sv, (n,)).copy()
     pending = np.flatnonzero(out["code"] == PENDING) if defer else ()
     if len(pending):
         again = _solve_numpy(F[pending], p1 if p1.ndim == 1 else p1[pending],

@@ -135,14 +135,16 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     loop = _module().LOOPS[key]
     # one array type for every call (each type of argument is another compilation): a
     # principal point of shape (2,) is one row for all items; S is overwritten with the
-    # scale of each solution kept, the result's scale
-    S = np.empty(n)
+    # scale of each solution kept, the result's scale. The outputs are rows of two blocks
+    # (float, byte): separate arrays of 10^6 fault in their 4 kB pages off the kernel's 2 MB
+    # boundaries (~8 ns per F)
+    block = np.empty((len(names) + 1, n))
+    out, S = block[:-1], block[-1]
     S[:] = s
-    out = np.empty((len(names), n))
-    code = np.empty(n, dtype=np.int8)
-    far = np.empty(n, dtype=bool)
-    flag = np.empty(n if request.shared_focal and request.method == "newsam" else 0,
-                    dtype=bool)
+    flags = np.empty((3 if request.shared_focal and request.method == "newsam" else 2, n),
+                     dtype=np.uint8)
+    code, far = flags[0].view(np.int8), flags[1].view(bool)
+    flag = flags[2].view(bool) if len(flags) == 3 else _NO_FLAG
     loop(_plain(F.reshape(n, 9)), _rows(p1), _rows(p2), S, request.threshold, auto_scale,
          out, code, far, flag, _NO_SV)
     low = code.min()
@@ -163,6 +165,7 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     return fields, np.flatnonzero(code < 0) if low < 0 else _NONE, again
 
 
+_NO_FLAG = np.empty(0, dtype=bool)  # (39)'s "linear" flag, for the other methods
 _NONE = np.empty(0, dtype=np.intp)  # no item left to the numpy path (never written)
 
 
