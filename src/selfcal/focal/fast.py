@@ -95,7 +95,7 @@ def single_enabled(request: Request) -> bool:
     ``SELFCAL_NUMBA=1`` always, with ``SELFCAL_NUMBA=0`` never, by default from the
     :data:`SWITCH_CALLS`-th call of its method in this process on; in every case only where
     :func:`single_available`. The first switch on a machine compiles the method's kernel
-    (10-15 s, once per machine and kernel version, then kept in numba's cache)."""
+    (10-14 s, once per machine and kernel version, then kept in numba's cache)."""
     value = _setting()
     if value == _ON:
         return single_available()
