@@ -325,7 +325,9 @@ def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
     from selfcal.focal import _loops
 
     flushed = []
-    for d in (*_loops.LOOPS.values(), _loops._degenerate_code, _loops._singular_values):
+    dispatchers = (*_loops.LOOPS.values(), *_loops.ONE.values(), _loops._degenerate_code,
+                   _loops._singular_values)
+    for d in dispatchers:  # every one: a real flush would delete the machine's cache
         monkeypatch.setattr(d._cache, "flush", lambda d=d: flushed.append(d))
     stamps = {Path(d._cache.cache_path) / "selfcal_focal_loops.digest"
               for d in _loops.LOOPS.values()}
@@ -336,7 +338,7 @@ def test_cache_flushed_when_a_kernel_source_changes(tmp_path: object,
         for p in stamps:
             p.write_text("another version of the kernels")
         _loops._check_stamp()
-        assert len(flushed) == 6
+        assert sorted(map(id, flushed)) == sorted(map(id, dispatchers))
         assert all(p.read_text() == digests[p] for p in stamps)
     finally:
         for p, text in digests.items():

@@ -15,7 +15,7 @@ array (:mod:`~selfcal.focal.newsam`: Newsam, Huynh, Brooks and Pan 1996, the lin
 its degeneracy factors, the shared-focal quadratic; :mod:`~selfcal.focal.bougnoux`;
 :mod:`~selfcal.focal.sturm`); :mod:`~selfcal.focal.classify` (method and degenerate
 configurations); :mod:`~selfcal.focal.inputs` (validation); :mod:`~selfcal.focal.batching`
-(one F on floats, a batch in chunks); :mod:`~selfcal.focal.assembly` (the result);
+(one F, a batch in chunks); :mod:`~selfcal.focal.assembly` (the result);
 :mod:`~selfcal.focal.api` (the entry points).
 """
 

@@ -1,4 +1,5 @@
-"""The driver: one F (:func:`solve_one`: compiled on request, else on Python floats), a
+"""The driver: one F (:func:`solve_one`: on Python floats, compiled where
+:func:`selfcal.focal.fast.single_enabled` says so), a
 batch ``(N, 3, 3)`` elementwise in chunks of :data:`CHUNK` matrices (numpy, no Python
 loop over N; compiled from 10^5 matrices when numba is installed), each chunk validated as
 it is read (:func:`~selfcal.focal.inputs.unit_chunk`,

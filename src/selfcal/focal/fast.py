@@ -15,8 +15,10 @@ version, not per process. Matrices that need power steps or LAPACK (a rank-3 F) 
 back to the numpy or float path, as are all calls when numba is not installed, batches below
 :data:`MIN_BATCH`, and everything when the environment variable ``SELFCAL_NUMBA=0`` is set.
 One F per call runs compiled from the first call with ``SELFCAL_NUMBA=1``, and by
-default once a process has solved :data:`SWITCH_CALLS` F of a method one at a time (and
-numba can cache): see :func:`single_enabled`.
+default from the :data:`SWITCH_CALLS`-th one-F call of its method in the process (where
+numba can cache; calls made under ``SELFCAL_NUMBA=0`` or ``1`` are not counted): see
+:func:`single_enabled`. The compiled kernel's results equal the float path's to 1e-12, not
+to the last bit, so the same F can differ in its last digits before and after the switch.
 """
 
 from __future__ import annotations
@@ -36,8 +38,8 @@ __all__ = ["MIN_BATCH", "SWITCH_CALLS", "available", "enabled", "single_availabl
 
 #: Batches below this run on numpy: the one-time compilation (seconds) would dominate.
 MIN_BATCH = 100_000
-#: By default one F per call switches to the compiled kernel of its method at this call of
-#: the process: by then the float path has taken about what the switch costs once (numba's
+#: By default one F per call runs the compiled kernel of its method from this call of the
+#: process on: by then the float path has taken about what the switch costs once (numba's
 #: import and the kernel's load from its cache, ~0.3 s), so a process pays at most about
 #: twice the better of the two choices, and one that solves a few F (the CLI) never imports
 #: numba. After the switch one F takes ~13 us instead of 30-55 us.
