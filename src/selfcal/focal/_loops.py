@@ -50,7 +50,7 @@ for _fn in (conditioning.condition, conditioning.prepare, conditioning.rank_resi
             _svd.decompose, _svd.residual_squared, _svd.needs_exact_u3, _svd.plane_pairs,
             newsam.degeneracy_factors, newsam.factors_of_pairs, newsam.two_focal_closed_form,
             newsam.translation_score, newsam.translation_scores, newsam.skew_score,
-            newsam.shared_quadratic,
+            newsam.shared_quadratic, newsam.quadratic_pieces,
             newsam.shared_quadratic_terms,
             newsam.kruppa_residual, newsam.solve_shared_quadratic,
             bougnoux.bougnoux_closed_form, sturm.sturm_closed_form, classify.rho,

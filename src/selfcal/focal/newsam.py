@@ -50,8 +50,9 @@ from .thresholds import LINEAR_TOL
 
 __all__ = ["Factors", "SharedRoots", "degeneracy_factors", "factors_of_pairs",
            "newsam_focal_squared", "newsam_linear_system", "newsam_shared_focal_squared",
-           "shared_quadratic", "shared_quadratic_terms", "skew_score", "solve_shared_quadratic",
-           "translation_score", "translation_scores", "two_focal_closed_form"]
+           "quadratic_pieces", "shared_quadratic", "shared_quadratic_terms", "skew_score",
+           "solve_shared_quadratic", "translation_score", "translation_scores",
+           "two_focal_closed_form"]
 
 _SQRT2 = float(np.sqrt(2.0))
 
@@ -297,6 +298,24 @@ def kruppa_residual(xp: Backend, pp: PlanePairs, mu: Any, p1: Any, p2: Any) -> A
     return xp.div(e12, g1)
 
 
+def quadratic_pieces(xp: Backend, a: Any, b: Any, c: Any, linear_tol: float
+                     ) -> tuple[Any, Any, Any]:
+    """``(linear, disc, q)`` of ``a x^2 + b x + c = 0``: ``linear`` where the x^2 coefficient
+    vanishes relative to the others (``|a| <= linear_tol (|b| + |c|)``), the discriminant
+    ``b^2 - 4ac`` and the cancellation-free ``q = -(b + sign(b) sqrt(max(disc, 0))) / 2``,
+    whose roots are ``q / a`` and ``c / q`` (for (39) and Sturm's quadratic)."""
+    lin = abs(b)  # in place where a temporary is this function's own
+    lin += abs(c)
+    lin *= linear_tol
+    lin = abs(a) <= lin
+    disc = b * b
+    disc -= 4.0 * a * c
+    q = xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b)
+    q += b
+    q *= -0.5
+    return lin, disc, q
+
+
 def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINEAR_TOL
                            ) -> SharedRoots:
     """Roots of (39) and the documented choice among them.
@@ -318,15 +337,7 @@ def solve_shared_quadratic(xp: Backend, pp: PlanePairs, linear_tol: float = LINE
     a, b, c, p1, p2 = shared_quadratic_terms(pp)
     nan = xp.nan
     find, t, put = xp.find, xp.take, xp.scatter
-    lin = abs(b)  # in place where a temporary is this function's own
-    lin += abs(c)
-    lin *= linear_tol
-    lin = abs(a) <= lin
-    disc = b * b
-    disc -= 4.0 * a * c
-    q = xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), b)
-    q += b
-    q *= -0.5
+    lin, disc, q = quadratic_pieces(xp, a, b, c, linear_tol)
     r_a = xp.div(q, a)
     # the rare cases item by item: q = 0, complex roots (NaN), the linear equation
     idx = find(q == 0.0)

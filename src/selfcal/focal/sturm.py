@@ -39,6 +39,7 @@ import numpy as np
 from ._backend import Backend
 from ._svd import PlanePairs, plane_pairs
 from .conditioning import prepare_array
+from .newsam import quadratic_pieces
 from .thresholds import LINEAR_TOL, SHARED_THRESHOLD
 
 __all__ = ["SturmSolution", "sturm_closed_form", "sturm_shared_focal_squared"]
@@ -117,15 +118,7 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     uu2 *= vv2
     c0 = pp.s1sq * uu1
     c0 -= pp.s2sq * uu2
-    lin = abs(c1)
-    lin += abs(c0)
-    lin *= linear_tol
-    lin = abs(c2) <= lin
-    disc = c1 * c1
-    disc -= 4.0 * c2 * c0
-    q = xp.copysign(xp.sqrt(xp.maximum(disc, 0.0)), c1)
-    q += c1
-    q *= -0.5
+    lin, disc, q = quadratic_pieces(xp, c2, c1, c0, linear_tol)
     real = disc >= 0.0
     find, t, put = xp.find, xp.take, xp.scatter
     # complex roots (NaN) and the linear equation, item by item (rare)
