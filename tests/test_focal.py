@@ -509,16 +509,20 @@ def test_rank_deficient_batch_names_the_items() -> None:
 def test_sturm_on_a_head_whose_linear_equations_vanish_has_a_finite_residual() -> None:
     """A verging head whose linear equations vanish identically (all their coefficients 0):
     the quadratic gives f, and the residual of the linear equations is 0 (every x satisfies
-    them), not 0 / 0 = NaN beside an OK status."""
+    them), not 0 / 0 = NaN beside an OK status. At every scale of F: 3 F, (1 + 2^-52) F and
+    1e-3 F leave coefficients of 1e-17 to 1e-19 (rounding), and their ratio gave a residual
+    of 1.1 to 11."""
     F = np.array([[0.0, -6.3866349046372555e-06, 0.0015327923771129414],
                   [-5.167482728168753e-06, 0.0, 0.02539013612612067],
                   [0.0012401958547605006, -0.021225759837910106, -0.9994503091705356]])
-    one = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), "sturm")
-    batch = selfcal.shared_focal_from_fundamental(F[None], (320.0, 240.0), "sturm")
-    assert one and batch
-    assert one.diagnostics.residual == 0.0 and batch.diagnostics.residual[0] == 0.0
     newsam = selfcal.shared_focal_from_fundamental(F, (320.0, 240.0), "newsam")
-    assert abs(one.f / newsam.f - 1) < 1e-9
+    for k in (1.0, 3.0, 1.0 + 2.0 ** -52, 1e-3):
+        one = selfcal.shared_focal_from_fundamental(k * F, (320.0, 240.0), "sturm")
+        batch = selfcal.shared_focal_from_fundamental(k * F[None], (320.0, 240.0), "sturm")
+        assert one and batch
+        assert one.diagnostics.residual == 0.0 and batch.diagnostics.residual[0] == 0.0
+        assert one.diagnostics["linear_score"] < 1e-15
+        assert abs(one.f / newsam.f - 1) < 1e-9
 
 
 @pytest.mark.parametrize("pp, match", [(("320", "240"), "strings"), ((True, False), "booleans"),

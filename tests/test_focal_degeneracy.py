@@ -229,6 +229,20 @@ def test_shared_focal_on_a_verging_head(vergence: tuple[float, float], focal: fl
     assert s and rel(s.f, focal) < EXACT_REL
 
 
+@pytest.mark.parametrize("vergence", [(5.0, 12.0), (0.0, 10.0), (5.0, 6.5), (-4.0, 9.0)])
+@pytest.mark.parametrize("focal", [450.0, 800.0, 2000.0])
+def test_sturm_on_a_verging_head_at_any_scale_of_F(vergence: tuple[float, float],
+                                                   focal: float) -> None:
+    """Sturm's quadratic has the root f^2 = 0 on these heads (its constant term vanishes);
+    in rounding it became a tiny positive second root, which was chosen (score 1e-39,
+    DEGENERATE) for some scales of the same F: (5, 12) deg at 123 F, (5, 6.5) deg at 0.7 F."""
+    F = verging_stereo_head(vergence, 0, focal=focal).fundamental(0, 1)
+    for k in (0.7, 3.0, 1.0 + 2.0 ** -52, 123.0):
+        s = selfcal.shared_focal_from_fundamental(k * F, PP, "sturm")
+        assert s, s.diagnostics.message
+        assert rel(s.f, focal) < EXACT_REL
+
+
 @pytest.mark.parametrize("method", SHARED)
 def test_shared_focal_symmetric_head_is_degenerate(method: str) -> None:
     """Axes meeting at a point equidistant from the two centres (symmetric vergence), and

@@ -40,7 +40,7 @@ from ._backend import Backend
 from ._svd import PlanePairs, plane_pairs
 from .conditioning import prepare_array
 from .newsam import quadratic_pieces
-from .thresholds import LINEAR_TOL, SHARED_THRESHOLD
+from .thresholds import LINEAR_TOL, SHARED_THRESHOLD, VANISH_TOL, ZERO_ROOT_TOL
 
 __all__ = ["SturmSolution", "sturm_closed_form", "sturm_shared_focal_squared"]
 
@@ -94,6 +94,9 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     coef = B1 * B1
     coef += B2 * B2
     coef += norm2
+    # L1, L2 vanish identically (some verging heads, solved by the quadratic) where their
+    # coefficients are rounding: each is a sum of terms of size up to sqrt(s1^2 + s2^2)
+    vanish = coef <= VANISH_TOL * VANISH_TOL * pp.T
     coef = xp.sqrt(coef)
 
     def lin_res(x: Any, A1: Any, B1: Any, A2: Any, B2: Any, coef: Any) -> Any:
@@ -126,8 +129,10 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     il = find(lin)
     xa = put(put(xp.div(q, c2), inr, xp.nan), il, -xp.div(t(c0, il), t(c1, il)))
     xb = put(put(xp.div(c0, q), inr, xp.nan), il, xp.nan)
-    pos_a = xp.isfinite(xa) & (xa > 0.0)
-    pos_b = xp.isfinite(xb) & (xb > 0.0)
+    # a root at rounding level beside the other is the image of the root x = 0 (c0 = 0 on
+    # verging heads whose linear equations vanish), not a focal length: not positive
+    pos_a = xp.isfinite(xa) & (xa > 0.0) & xp.logical_not(xa <= ZERO_ROOT_TOL * xb)
+    pos_b = xp.isfinite(xb) & (xb > 0.0) & xp.logical_not(xb <= ZERO_ROOT_TOL * xa)
     two = pos_a & pos_b
     # two positive roots (rare; computed for those only): the one that better satisfies L1,
     # L2; but where s1 ~ s2 (F nearly essential at this scale, so x = 1 nearly solves Q and
@@ -154,9 +159,9 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
         lin_ok, ls, xp.maximum(xp.where(xp.isfinite(qs), qs, 0.0), ls)))
     degenerate = put(xp.logical_not(valid), idx, xp.logical_not(lin_ok | t(ambiguous, idx))
                      & xp.logical_not((qs >= threshold) | (ls >= threshold)))
-    # where the linear equations vanish identically (coef = 0: some verging heads, solved by
-    # the quadratic) every x satisfies them: residual 0, not 0 / 0
-    residual = xp.where(coef > 0.0, lin_res(fsq, A1, B1, A2, B2, coef), 0.0)
+    # where the linear equations vanish identically every x satisfies them: residual 0, not
+    # 0 / 0 or rounding over rounding (which depended on the scale of F: 11 for 3 F)
+    residual = xp.where(vanish, 0.0, lin_res(fsq, A1, B1, A2, B2, coef))
     return SturmSolution(fsq=fsq, quadratic_score=q_score, linear_score=lin_score,
                          score=score, residual=residual, valid=valid, ambiguous=ambiguous,
                          degenerate=degenerate)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 __all__ = ["DEGENERACY_THRESHOLD", "LINEAR_TOL", "RESCALE_FACTOR", "SHARED_THRESHOLD",
            "SKEW_GUARD", "SKEW_THRESHOLD", "TRANSLATION_BLOCK_THRESHOLD",
-           "TRANSLATION_THRESHOLD"]
+           "TRANSLATION_THRESHOLD", "VANISH_TOL", "ZERO_ROOT_TOL"]
 
 #: Two focal lengths: DEGENERATE when the class-(i) or class-(ii) score is below this.
 #: Chosen from ``benchmarks/focal_two_view.py``'s degeneracy sweep: below it, at 1 px noise,
@@ -51,3 +51,17 @@ LINEAR_TOL = 1e-10
 #: With the default scale, items whose estimate is more than this factor away from it are
 #: solved again at the estimate (principal points near the pixel origin, say).
 RESCALE_FACTOR = 8.0
+
+#: Sturm's linear equations L1, L2 vanish identically (every x satisfies them: residual 0,
+#: the quadratic gives f) where the norm of their coefficients is at most this times
+#: ``sqrt(s1^2 + s2^2)``, the size of each coefficient's terms: rounding, not a constraint.
+#: An exactly vanishing verging head leaves 1e-17 to 1e-19 once F is scaled by 3 or by
+#: 1 + 2^-52, and a residual of rounding over rounding (11 for 3 F) where it gave 0 for F.
+VANISH_TOL = 1e-12
+
+#: Sturm's quadratic: a positive root below this times the other root is the rounding image
+#: of the root x = f^2 = 0 that the quadratic has on verging heads whose linear equations
+#: vanish (its constant term is 0 there), not a focal length (f a millionth of the other):
+#: it is not taken as a second solution. An exact head scaled by 0.7, 1 + 2^-52 or 123 had
+#: it chosen (score 1e-39, DEGENERATE) in 2 to 6 of 108 cases, depending on rounding.
+ZERO_ROOT_TOL = 1e-12
