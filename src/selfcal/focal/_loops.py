@@ -110,9 +110,10 @@ xp = Backend(div=_div, sqrt=_jit(_backend._sqrt), where=_jit(_backend._where),
 def _load(F: Any, p1: Any, p2: Any, s: Any, i0: int, m: int, ib: Any) -> None:
     """Items ``i0 .. i0 + m`` of the inputs into the block buffer, one row of BLOCK per
     quantity (the transpose that lets the solve run on unit-stride rows). A principal
-    point array of one row serves every item."""
+    point or scale array of one row serves every item."""
     one1 = p1.shape[0] == 1
     one2 = p2.shape[0] == 1
+    one_s = s.shape[0] == 1
     for j in range(m):
         i = i0 + j
         for k in range(9):
@@ -123,7 +124,7 @@ def _load(F: Any, p1: Any, p2: Any, s: Any, i0: int, m: int, ib: Any) -> None:
         ib[10 * BLOCK + j] = p1[k1, 1]
         ib[11 * BLOCK + j] = p2[k2, 0]
         ib[12 * BLOCK + j] = p2[k2, 1]
-        ib[13 * BLOCK + j] = s[i]
+        ib[13 * BLOCK + j] = s[0 if one_s else i]
 
 
 @_jit
@@ -269,16 +270,17 @@ def _scatter_far(ib2: Any, ob2: Any, far_row: int, gidx: Any, k: int, S: Any, ou
 
 
 @_jit
-def _store(ib: Any, ob: Any, far_row: int, i0: int, m: int, out: Any, code: Any, far: Any,
-           flag: Any, sv: Any) -> None:
-    """The block's results into the output arrays: ``code`` the outcome (-1 - status for
-    the items left to numpy), ``out`` the float rows, ``far``, the bool score ``flag``
-    ((39) solved as linear, when it is not empty), and with a non-empty ``sv`` the
-    singular values of the conditioned F."""
+def _store(ib: Any, ob: Any, far_row: int, i0: int, m: int, S: Any, out: Any, code: Any,
+           far: Any, flag: Any, sv: Any) -> None:
+    """The block's results into the output arrays: ``S`` the scale used, ``code`` the
+    outcome (-1 - status for the items left to numpy), ``out`` the float rows, ``far``, the
+    bool score ``flag`` ((39) solved as linear, when it is not empty), and with a non-empty
+    ``sv`` the singular values of the conditioned F."""
     for j in range(m):
         st = ob[j]
         code[i0 + j] = np.int8(ob[BLOCK + j]) if st == 0.0 else np.int8(-1.0 - st)
         far[i0 + j] = ob[far_row * BLOCK + j] != 0.0
+        S[i0 + j] = ib[13 * BLOCK + j]
     for q in range(out.shape[0]):
         src = q + 2 if q + 2 < far_row else q + 3  # skip the code and the far flag
         for j in range(m):
@@ -299,21 +301,21 @@ _STURM_OB = (_SHARED + len(STURM_SCORES) + 1) * BLOCK
 
 # One loop per method (the method a constant of the compiled code, not a branch in the
 # loop body). Arguments: the (n, 9) entries, the principal points ((n, 2) or (1, 2) for
-# all), the scale S (n,) (overwritten with the scale of the solution kept), the threshold,
-# ``auto`` (re-solve far items), then the outputs (see _store; ``flag`` only for (39)).
+# all), the scale ((n,) or (1,)), the threshold, ``auto`` (re-solve far items), then the
+# outputs (see _store: S the scale of the solution kept; ``flag`` only for (39)).
 # The far items are re-solved in blocks of their own (``ib2``), full ones but the last.
 @_cached(error_model="numpy")
-def two_newsam(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool, out: Any,
-               code: Any, far: Any, flag: Any, sv: Any) -> None:
+def two_newsam(F: Any, p1: Any, p2: Any, s: Any, threshold: float, auto: bool, S: Any,
+               out: Any, code: Any, far: Any, flag: Any, sv: Any) -> None:
     ib, ob, ib2, ob2 = np.empty(14 * BLOCK), np.empty(_TWO_OB), np.empty(14 * BLOCK), \
         np.empty(_TWO_OB)
     gidx = np.empty(BLOCK, dtype=np.int64)
     k = 0
     for i0 in range(0, F.shape[0], BLOCK):
         m = min(BLOCK, F.shape[0] - i0)
-        _load(F, p1, p2, S, i0, m, ib)
+        _load(F, p1, p2, s, i0, m, ib)
         _two_block(ib, ob, m, True, threshold)
-        _store(ib, ob, _TWO, i0, m, out, code, far, flag, sv)
+        _store(ib, ob, _TWO, i0, m, S, out, code, far, flag, sv)
         j0 = 0
         while auto and j0 < m:  # a full pending block may leave items of this one
             k = _gather_far(ib[j0:], ob[j0:], _TWO, i0 + j0, m - j0, True, ib2, gidx, k)
@@ -329,17 +331,17 @@ def two_newsam(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool, o
 
 
 @_cached(error_model="numpy")
-def two_bougnoux(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool, out: Any,
-                 code: Any, far: Any, flag: Any, sv: Any) -> None:
+def two_bougnoux(F: Any, p1: Any, p2: Any, s: Any, threshold: float, auto: bool, S: Any,
+                 out: Any, code: Any, far: Any, flag: Any, sv: Any) -> None:
     ib, ob, ib2, ob2 = np.empty(14 * BLOCK), np.empty(_TWO_OB), np.empty(14 * BLOCK), \
         np.empty(_TWO_OB)
     gidx = np.empty(BLOCK, dtype=np.int64)
     k = 0
     for i0 in range(0, F.shape[0], BLOCK):
         m = min(BLOCK, F.shape[0] - i0)
-        _load(F, p1, p2, S, i0, m, ib)
+        _load(F, p1, p2, s, i0, m, ib)
         _two_block(ib, ob, m, False, threshold)
-        _store(ib, ob, _TWO, i0, m, out, code, far, flag, sv)
+        _store(ib, ob, _TWO, i0, m, S, out, code, far, flag, sv)
         j0 = 0
         while auto and j0 < m:  # a full pending block may leave items of this one
             k = _gather_far(ib[j0:], ob[j0:], _TWO, i0 + j0, m - j0, True, ib2, gidx, k)
@@ -355,17 +357,17 @@ def two_bougnoux(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool,
 
 
 @_cached(error_model="numpy")
-def shared_newsam(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool, out: Any,
-                  code: Any, far: Any, flag: Any, sv: Any) -> None:
+def shared_newsam(F: Any, p1: Any, p2: Any, s: Any, threshold: float, auto: bool, S: Any,
+                  out: Any, code: Any, far: Any, flag: Any, sv: Any) -> None:
     ib, ob, ib2, ob2 = np.empty(14 * BLOCK), np.empty(_NEWSAM_OB), np.empty(14 * BLOCK), \
         np.empty(_NEWSAM_OB)
     gidx = np.empty(BLOCK, dtype=np.int64)
     k = 0
     for i0 in range(0, F.shape[0], BLOCK):
         m = min(BLOCK, F.shape[0] - i0)
-        _load(F, p1, p2, S, i0, m, ib)
+        _load(F, p1, p2, s, i0, m, ib)
         _newsam_block(ib, ob, m, threshold)
-        _store(ib, ob, _SHARED, i0, m, out, code, far, flag, sv)
+        _store(ib, ob, _SHARED, i0, m, S, out, code, far, flag, sv)
         j0 = 0
         while auto and j0 < m:  # a full pending block may leave items of this one
             k = _gather_far(ib[j0:], ob[j0:], _SHARED, i0 + j0, m - j0, False, ib2, gidx, k)
@@ -381,17 +383,17 @@ def shared_newsam(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool
 
 
 @_cached(error_model="numpy")
-def shared_sturm(F: Any, p1: Any, p2: Any, S: Any, threshold: float, auto: bool, out: Any,
-                 code: Any, far: Any, flag: Any, sv: Any) -> None:
+def shared_sturm(F: Any, p1: Any, p2: Any, s: Any, threshold: float, auto: bool, S: Any,
+                 out: Any, code: Any, far: Any, flag: Any, sv: Any) -> None:
     ib, ob, ib2, ob2 = np.empty(14 * BLOCK), np.empty(_STURM_OB), np.empty(14 * BLOCK), \
         np.empty(_STURM_OB)
     gidx = np.empty(BLOCK, dtype=np.int64)
     k = 0
     for i0 in range(0, F.shape[0], BLOCK):
         m = min(BLOCK, F.shape[0] - i0)
-        _load(F, p1, p2, S, i0, m, ib)
+        _load(F, p1, p2, s, i0, m, ib)
         _sturm_block(ib, ob, m, threshold)
-        _store(ib, ob, _SHARED, i0, m, out, code, far, flag, sv)
+        _store(ib, ob, _SHARED, i0, m, S, out, code, far, flag, sv)
         j0 = 0
         while auto and j0 < m:  # a full pending block may leave items of this one
             k = _gather_far(ib[j0:], ob[j0:], _SHARED, i0 + j0, m - j0, False, ib2, gidx, k)

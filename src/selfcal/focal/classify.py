@@ -158,21 +158,24 @@ def shared_code(xp: Backend, pure: Any, degenerate: Any, ambiguous: Any, code: A
     return w(pure, S_TRANSLATION, w(degenerate, S_DEGENERATE, w(ambiguous, S_AMBIGUOUS, code)))
 
 
-def rho(xp: Backend, fsq: Any, valid: Any) -> Any:
-    """The estimated focal length in conditioned units, clamped to [1/3, 3] (1 if none).
+def rho(xp: Backend, f: Any, valid: Any) -> Any:
+    """The estimated focal length ``f`` in conditioned units (the square root of its
+    ``f^2``), clamped to [1/3, 3] (1 if none). This is ``f^2`` clamped to [1/9, 9] and then
+    its square root, bit for bit (``sqrt(1/9)`` rounds to ``1/3``), so the caller's one
+    square root serves both for the focal length and for this.
 
     A pure translation keeps R = I's pattern at every scale, but a rotation's signature (the
     upper-left block) is scaled away where the focal length is far above the scale, and a
     noisy translation's pattern is swamped where a (meaningless) estimate is extreme; the
     clamp bounds both effects to a factor 3."""
-    # no estimate is rare: set item by item (into a copy: fsq is the caller's)
-    x = xp.scatter(xp.copy(fsq), xp.find(xp.logical_not(valid)), 1.0)
-    return xp.sqrt(xp.maximum(xp.where(x < 9.0, x, 9.0), 1.0 / 9.0))
+    # no estimate is rare: set item by item (into a copy: f is the caller's)
+    x = xp.scatter(xp.copy(f), xp.find(xp.logical_not(valid)), 1.0)
+    return xp.maximum(xp.where(x < 3.0, x, 3.0), 1.0 / 3.0)
 
 
 def _pure_translation_at_estimate(xp: Backend, A: tuple, dec: Decomposition) -> Any:
     sol = solve_shared_quadratic(xp, plane_pairs(xp, A, dec))
-    return translation_score(xp, A, rho(xp, xp.div(1.0, 1.0 + sol.mu), sol.valid)
+    return translation_score(xp, A, rho(xp, xp.sqrt(xp.div(1.0, 1.0 + sol.mu)), sol.valid)
                              ) < TRANSLATION_THRESHOLD
 
 
@@ -227,12 +230,13 @@ def shared_tail(xp: Backend, A: tuple, dec: Decomposition, flat: Any, fac: Facto
     nine fields of :class:`SharedValues`."""
     # one camera: the whole symmetric part, first order in the rotation for any motion; R = I
     # seen by two different cameras keeps an exactly skew upper-left block
-    r = rho(xp, fsq, valid)
-    translation, block = translation_scores(xp, A, r)
-    pure = ((translation < SKEW_THRESHOLD) | (block < TRANSLATION_BLOCK_THRESHOLD)
-            | ((block < TRANSLATION_THRESHOLD) & (translation < SKEW_GUARD)))
+    f = xp.sqrt(fsq)
+    r = rho(xp, f, valid)
+    translation, block2 = translation_scores(xp, A, r)  # the block score squared
+    pure = ((translation < SKEW_THRESHOLD) | (block2 < TRANSLATION_BLOCK_THRESHOLD ** 2)
+            | ((block2 < TRANSLATION_THRESHOLD ** 2) & (translation < SKEW_GUARD)))
     fix = degenerate | ambiguous | pure | dec.rank1 | flat
-    return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * xp.sqrt(fsq), fsq * s * s, score,
+    return fix, pure, (xp.where(valid, OK, S_IMAGINARY), s * f, fsq * s * s, score,
                        translation, fac.class_i, fac.class_ii, residual,
                        (fsq > _FAR2) | (fsq < 1.0 / _FAR2))
 

@@ -136,19 +136,18 @@ def solve_compiled(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, s: Any, reques
     names, key = _names(request)
     loop = _module().LOOPS[key]
     # one array type for every call (each type of argument is another compilation): a
-    # principal point of shape (2,) is one row for all items; S is overwritten with the
-    # scale of each solution kept, the result's scale. The outputs are rows of two blocks
-    # (float, byte): separate arrays of 10^6 fault in their 4 kB pages off the kernel's 2 MB
-    # boundaries (~8 ns per F)
+    # principal point of shape (2,) or a scalar scale is one row for all items; S receives
+    # the scale of each solution kept, the result's scale. The outputs are rows of two
+    # blocks (float, byte): separate arrays of 10^6 fault in their 4 kB pages off the
+    # kernel's 2 MB boundaries (~8 ns per F)
     block = np.empty((len(names) + 1, n))
     out, S = block[:-1], block[-1]
-    S[:] = s
     flags = np.empty((3 if request.shared_focal and request.method == "newsam" else 2, n),
                      dtype=np.uint8)
     code, far = flags[0].view(np.int8), flags[1].view(bool)
     flag = flags[2].view(bool) if len(flags) == 3 else _NO_FLAG
-    loop(_plain(F.reshape(n, 9)), _rows(p1), _rows(p2), S, request.threshold, auto_scale,
-         out, code, far, flag, _NO_SV)
+    loop(_plain(F.reshape(n, 9)), _rows(p1), _rows(p2), _scale_row(s), request.threshold,
+         auto_scale, S, out, code, far, flag, _NO_SV)
     low = code.min()
     if low < 0:
         if np.any(code == -2):
@@ -183,6 +182,11 @@ def _plain(a: np.ndarray) -> np.ndarray:
 def _rows(p: np.ndarray) -> np.ndarray:
     """A principal point argument of the loops: (n, 2) or (1, 2), C-contiguous."""
     return _plain(p.reshape(1, 2) if p.ndim == 1 else p)
+
+
+def _scale_row(s: Any) -> np.ndarray:
+    """The scale argument of the loops: (n,) or, for one scale, (1,), float64 C-contiguous."""
+    return _plain(np.asarray(s, dtype=np.float64).reshape(-1))
 
 
 _NO_SV = np.empty((3, 0))

@@ -118,9 +118,10 @@ def factors_of_pairs(xp: Backend, A: tuple, dec: Decomposition, nf3: Any, D28: A
 
 
 def translation_scores(xp: Backend, A: tuple, rho: Any = 1.0) -> tuple[Any, Any]:
-    """``(skew, block)``: :func:`skew_score` and :func:`translation_score` of a conditioned F
-    at once (they share the entries of ``B = diag(rho, rho, 1) A diag(rho, rho, 1)``, its
-    squares and its norm, which is also the block score's denominator)."""
+    """``(skew, block^2)``: :func:`skew_score` and the square of :func:`translation_score` of
+    a conditioned F at once (they share the entries of ``B = diag(rho, rho, 1) A diag(rho,
+    rho, 1)``, its squares and its norm, which is also the block score's denominator; the
+    block score is only compared with thresholds, so its square root is left out)."""
     a11, a12, a13, a21, a22, a23, a31, a32, a33 = A
     r2 = rho * rho
     b11, b12, b21, b22 = r2 * a11, r2 * a12, r2 * a21, r2 * a22
@@ -149,7 +150,8 @@ def translation_scores(xp: Backend, A: tuple, rho: Any = 1.0) -> tuple[Any, Any]
     d += s12
     d += q33
     d *= inv
-    return 0.5 * xp.sqrt(p13), xp.sqrt(d) * _SQRT2
+    d *= 2.0
+    return 0.5 * xp.sqrt(p13), d
 
 
 def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
@@ -158,7 +160,7 @@ def translation_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
     length in conditioned units, so that no block is scaled away): zero for a pure translation
     (R = I) whatever the focal lengths, as ``K2^-T [t]x K1^-1`` has that pattern at every
     scale; about the rotation angle otherwise (see :func:`translation_scores`)."""
-    return translation_scores(xp, A, rho)[1]
+    return xp.sqrt(translation_scores(xp, A, rho)[1])
 
 
 def skew_score(xp: Backend, A: tuple, rho: Any = 1.0) -> Any:
