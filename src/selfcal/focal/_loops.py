@@ -114,17 +114,21 @@ def _load(F: Any, p1: Any, p2: Any, s: Any, i0: int, m: int, ib: Any) -> None:
     one1 = p1.shape[0] == 1
     one2 = p2.shape[0] == 1
     one_s = s.shape[0] == 1
+    # views of the block's items, indexed from 0 (as in _store: ~2 % faster)
+    Fb = F[i0:i0 + m]
+    q1 = p1 if one1 else p1[i0:i0 + m]
+    q2 = p2 if one2 else p2[i0:i0 + m]
+    sb = s if one_s else s[i0:i0 + m]
     for j in range(m):
-        i = i0 + j
         for k in range(9):
-            ib[k * BLOCK + j] = F[i, k]
-        k1 = 0 if one1 else i
-        k2 = 0 if one2 else i
-        ib[9 * BLOCK + j] = p1[k1, 0]
-        ib[10 * BLOCK + j] = p1[k1, 1]
-        ib[11 * BLOCK + j] = p2[k2, 0]
-        ib[12 * BLOCK + j] = p2[k2, 1]
-        ib[13 * BLOCK + j] = s[0 if one_s else i]
+            ib[k * BLOCK + j] = Fb[j, k]
+        k1 = 0 if one1 else j
+        k2 = 0 if one2 else j
+        ib[9 * BLOCK + j] = q1[k1, 0]
+        ib[10 * BLOCK + j] = q1[k1, 1]
+        ib[11 * BLOCK + j] = q2[k2, 0]
+        ib[12 * BLOCK + j] = q2[k2, 1]
+        ib[13 * BLOCK + j] = sb[0 if one_s else j]
 
 
 @_jit
@@ -276,18 +280,24 @@ def _store(ib: Any, ob: Any, far_row: int, i0: int, m: int, S: Any, out: Any, co
     outcome (-1 - status for the items left to numpy), ``out`` the float rows, ``far``, the
     bool score ``flag`` ((39) solved as linear, when it is not empty), and with a non-empty
     ``sv`` the singular values of the conditioned F."""
+    # through views of the block's items, indexed from 0: 4-5 % of a compiled shared-focal
+    # solve faster than indexing the whole arrays at i0 + j
+    c, f, sc = code[i0:i0 + m], far[i0:i0 + m], S[i0:i0 + m]
     for j in range(m):
         st = ob[j]
-        code[i0 + j] = np.int8(ob[BLOCK + j]) if st == 0.0 else np.int8(-1.0 - st)
-        far[i0 + j] = ob[far_row * BLOCK + j] != 0.0
-        S[i0 + j] = ib[13 * BLOCK + j]
+        c[j] = np.int8(ob[BLOCK + j]) if st == 0.0 else np.int8(-1.0 - st)
+        f[j] = ob[far_row * BLOCK + j] != 0.0
+        sc[j] = ib[13 * BLOCK + j]
     for q in range(out.shape[0]):
         src = q + 2 if q + 2 < far_row else q + 3  # skip the code and the far flag
+        row = out[q, i0:i0 + m]
+        col = ob[src * BLOCK:src * BLOCK + m]
         for j in range(m):
-            out[q, i0 + j] = ob[src * BLOCK + j]
+            row[j] = col[j]
     if flag.shape[0]:
+        g = flag[i0:i0 + m]
         for j in range(m):
-            flag[i0 + j] = ob[(far_row + 7) * BLOCK + j] != 0.0
+            g[j] = ob[(far_row + 7) * BLOCK + j] != 0.0
     if sv.shape[1]:
         for j in range(m):
             if ob[j] == 0.0:
