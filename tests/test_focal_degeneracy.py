@@ -243,6 +243,19 @@ def test_sturm_on_a_verging_head_at_any_scale_of_F(vergence: tuple[float, float]
         assert rel(s.f, focal) < EXACT_REL
 
 
+def test_sturm_keeps_a_tiny_root_where_the_linear_equations_do_not_vanish() -> None:
+    """Regression (review): the rounding guard for the root f^2 = 0 applied wherever one root
+    was 1e-12 of the other, and on this near pure translation (0.057 deg, f1 = 100 px,
+    f2 = 71.7 px) dropped the tiny root, kept the far one and ended OK with f = 0.026 px;
+    it applies only where the linear equations vanish, and this stays DEGENERATE."""
+    F = np.array([[8.454512897349908e-08, -1.6199579780985678e-05, 0.02128738889748725],
+                  [1.6122934131734654e-05, -5.8398426742929363e-08, -0.03477779429593903],
+                  [-0.01640629057213534, 0.026426857011597076, 0.4428493400178865]])
+    for G in (F, F[None]):
+        s = selfcal.shared_focal_from_fundamental(G, PP, "sturm")
+        assert np.all(np.asarray(s.status) == Status.DEGENERATE)
+
+
 @pytest.mark.parametrize("method", SHARED)
 def test_shared_focal_symmetric_head_is_degenerate(method: str) -> None:
     """Axes meeting at a point equidistant from the two centres (symmetric vergence), and

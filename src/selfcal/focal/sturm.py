@@ -96,7 +96,8 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     coef += norm2
     # L1, L2 vanish identically (some verging heads, solved by the quadratic) where their
     # coefficients are rounding: each is a sum of terms of size up to sqrt(s1^2 + s2^2)
-    vanish = coef <= VANISH_TOL * VANISH_TOL * pp.T
+    # (NaN, a flat F: residual 0 as well)
+    vanish = xp.logical_not(coef > VANISH_TOL * VANISH_TOL * pp.T)
     coef = xp.sqrt(coef)
 
     def lin_res(x: Any, A1: Any, B1: Any, A2: Any, B2: Any, coef: Any) -> Any:
@@ -129,10 +130,15 @@ def sturm_closed_form(xp: Backend, pp: PlanePairs, threshold: float = SHARED_THR
     il = find(lin)
     xa = put(put(xp.div(q, c2), inr, xp.nan), il, -xp.div(t(c0, il), t(c1, il)))
     xb = put(put(xp.div(c0, q), inr, xp.nan), il, xp.nan)
-    # a root at rounding level beside the other is the image of the root x = 0 (c0 = 0 on
-    # verging heads whose linear equations vanish), not a focal length: not positive
-    pos_a = xp.isfinite(xa) & (xa > 0.0) & xp.logical_not(xa <= ZERO_ROOT_TOL * xb)
-    pos_b = xp.isfinite(xb) & (xb > 0.0) & xp.logical_not(xb <= ZERO_ROOT_TOL * xa)
+    # where the linear equations vanish and c0 is rounding (its terms are of size up to
+    # s1^2 + s2^2), the quadratic has the root x = 0 (verging heads): a root at rounding
+    # level beside the other is its image, not a focal length, and is not counted as
+    # positive (elsewhere, e.g. near a pure translation, a tiny root is the method's answer
+    # and its score says DEGENERATE)
+    zero = vanish & (abs(c0) <= ZERO_ROOT_TOL * pp.T)
+    fin_a, fin_b = xp.isfinite(xa), xp.isfinite(xb)
+    pos_a = fin_a & (xa > 0.0) & xp.logical_not(zero & fin_b & (xa <= ZERO_ROOT_TOL * xb))
+    pos_b = fin_b & (xb > 0.0) & xp.logical_not(zero & fin_a & (xb <= ZERO_ROOT_TOL * xa))
     two = pos_a & pos_b
     # two positive roots (rare; computed for those only): the one that better satisfies L1,
     # L2; but where s1 ~ s2 (F nearly essential at this scale, so x = 1 nearly solves Q and

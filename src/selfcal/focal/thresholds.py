@@ -59,9 +59,9 @@ RESCALE_FACTOR = 8.0
 #: 1 + 2^-52, and a residual of rounding over rounding (11 for 3 F) where it gave 0 for F.
 VANISH_TOL = 1e-12
 
-#: Sturm's quadratic: a positive root below this times the other root is the rounding image
-#: of the root x = f^2 = 0 that the quadratic has on verging heads whose linear equations
-#: vanish (its constant term is 0 there), not a focal length (f a millionth of the other):
-#: it is not taken as a second solution. An exact head scaled by 0.7, 1 + 2^-52 or 123 had
-#: it chosen (score 1e-39, DEGENERATE) in 2 to 6 of 108 cases, depending on rounding.
+#: Sturm's quadratic: where the linear equations vanish (:data:`VANISH_TOL`) and its constant
+#: term is below this times ``s1^2 + s2^2`` (verging heads, where the quadratic has the root
+#: x = f^2 = 0), a positive root below this times the other root is the rounding image of x = 0, not
+#: a focal length, and is not taken as a second solution. Twelve exact heads, each scaled by
+#: nine factors from 1e-3 to 123, had it chosen (score 1e-39, DEGENERATE) in 2 of 108 cases.
 ZERO_ROOT_TOL = 1e-12
