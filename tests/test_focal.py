@@ -509,7 +509,7 @@ def test_rank_deficient_batch_names_the_items() -> None:
 def test_sturm_on_a_head_whose_linear_equations_vanish_has_a_finite_residual() -> None:
     """A verging head whose linear equations vanish identically (all their coefficients 0):
     the quadratic gives f, and the residual of the linear equations is 0 (every x satisfies
-    them), not 0 / 0 = NaN beside an OK status. At every scale of F: 3 F, (1 + 2^-52) F and
+    them), not 0 / 0 = NaN beside an OK status. At other scales of F too: 3 F, (1 + 2^-52) F and
     1e-3 F leave coefficients of 1e-17 to 1e-19 (rounding), and their ratio gave a residual
     of 1.1 to 11."""
     F = np.array([[0.0, -6.3866349046372555e-06, 0.0015327923771129414],

@@ -115,8 +115,6 @@ def _module() -> Any:
     return _loops
 
 
-
-
 def _names(request: Request) -> tuple[tuple[str, ...], str]:
     if request.shared_focal:
         extra = NEWSAM_SCORES if request.method == "newsam" else STURM_SCORES
