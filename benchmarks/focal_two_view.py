@@ -1,6 +1,7 @@
 """Focal lengths from one F: accuracy, degeneracy, throughput; side by side with PoseLib.
 
-    python benchmarks/focal_two_view.py [--quick] [--trials N] [--out PATH] [--seed S]
+    python benchmarks/focal_two_view.py [--quick] [--trials N] [--rounds R] [--out PATH]
+                                        [--seed S] [--only TABLE ...]
 
 Tables:
 
@@ -21,16 +22,20 @@ Tables:
   vergence asymmetry (symmetric vergence is degenerate), 1 px noise.
 * ``mu_roots``: how often the roots of (39) satisfy mu1 < -1 < mu2 (the paper's observation).
 * ``throughput``: solves per CPU second, side by side with PoseLib's per-call rate measured
-  in the same run (``x_poselib``): batched (one call on N = 1e5 and 1e6 matrices, end to end
-  with validation) on numpy and, when numba is installed (``selfcal[fast]``), compiled
-  (``first_call_s``: the first call of the process, a load from numba's on-disk cache when
-  it holds the loop, else its compilation); and one F per call on Python floats and, with
+  in the same run (``x_poselib``; on random exact F with two focal lengths in 300..3000 px):
+  batched (one call on N = 1e5 and 1e6 matrices, end to end with validation; each method on
+  random exact F of its own model, two focal lengths or one shared) on numpy and, when
+  numba is installed (``selfcal[fast]``), compiled (``first_call_s``: the first call of the
+  process, a load from numba's on-disk cache when it holds the loop, else its
+  compilation); and one F per call on Python floats and, with
   numba, compiled (``SELFCAL_NUMBA=1``; ``us_per_solve`` is its latency) and with the default
   setting after the process's first ``fast.SWITCH_CALLS`` calls of the method
   (``per call default``: compiled from there on). Every path is single-threaded, i.e. one
-  core. Best of 5 runs. PoseLib is timed before every group of rows
-  and every ratio uses its best rate of the whole run (on a shared machine a slow PoseLib
-  measurement would otherwise inflate the ratios of its group).
+  core. Each row is the best of 5 calls in each of ``--rounds`` (3) runs of the section, one
+  after the other: its best round and, ``x_poselib_worst``, its worst. PoseLib is timed
+  before every method's rows in every round and every ratio uses its best rate of the whole
+  run (on a shared machine a slow PoseLib measurement would otherwise inflate the ratios of
+  the rows after it).
 """
 
 from __future__ import annotations
@@ -280,14 +285,30 @@ def _each(call: Any, Fc: list[np.ndarray]) -> list[Any]:
     return [call(G) for G in Fc]
 
 
-def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) -> list[dict]:
-    """Side by side in one run: PoseLib's per-call rate (measured again before every group
-    of rows; the ratios use its best), ours batched on numpy (``SELFCAL_NUMBA=0``) and
+def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator,
+               rounds: int = 3) -> list[dict]:
+    """Side by side in one run: PoseLib's per-call rate (measured again before every
+    method's rows; the ratios use its best), ours batched on numpy (``SELFCAL_NUMBA=0``) and
     compiled (numba, when installed; the first call of the process excluded, it is timed
-    once in ``first_call_s``), and ours one F per call, on floats and compiled."""
+    once in ``first_call_s``), and ours one F per call, on floats and compiled.
+
+    The whole section runs ``rounds`` times, one after the other: each row reports its best
+    round and, in ``x_poselib_worst``, its worst (both against PoseLib's best rate of the
+    run). On a shared machine a slow spell lasts tens of seconds, longer than one row's
+    best of 5 (on this machine everything, PoseLib included, can run at half speed in
+    one); rounds a minute apart let every row, and PoseLib, timed before every method in
+    every round, be timed outside it at least once, and the worst round shows how far a
+    spell moved it."""
+    # each family on the F of its own model: a shared focal length's solver given two
+    # different focal lengths finds ~5 % of them imaginary and ~5 % far from the scale,
+    # re-solved (13-16 % slower, docs/focal.md)
     F, _, _ = random_F(max(sizes), rng)
+    Fs, _, _ = random_F(max(sizes), rng, shared_focal=True)
     Fc = list(F[:n_call])
-    rows = []
+    data = {label: (Fs if label.startswith("shared") else F) for label in BATCH_CALLS}
+    calls = {label: list(data[label][:n_call]) for label in BATCH_CALLS}
+    rates: dict[tuple[str, str, int], list[float]] = {}
+    extras: dict[tuple[str, str, int], dict[str, Any]] = {}
     refs: list[float] = []
 
     def measure_poselib() -> None:
@@ -295,53 +316,63 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator) ->
             refs.append(_poselib_rate(Fc))
 
     def row(path: str, method: str, n: int, rate: float, **extra: Any) -> None:
-        rows.append({"path": path, "method": method, "n": n, "M_solves_per_cpu_s": rate / 1e6,
-                     "us_per_solve": 1e6 / rate, "x_poselib": None, **extra})
+        key = (path, method, n)
+        rates.setdefault(key, []).append(rate)
+        extras.setdefault(key, extra)  # the first round's (first_call_s: the process's)
 
     previous = os.environ.get("SELFCAL_NUMBA")
     try:
-        for n in sizes:
-            G = F[:n]
-            measure_poselib()
+        for rnd in range(rounds):
+            for n in sizes:
+                for label, call in BATCH_CALLS.items():
+                    measure_poselib()
+                    G = data[label][:n]
+                    os.environ["SELFCAL_NUMBA"] = "0"
+                    row("batch numpy", label, n, _best_rate(partial(call, G), n))
+                    os.environ["SELFCAL_NUMBA"] = "1"
+                    if fast.enabled(n):
+                        t0 = time.perf_counter()
+                        call(G[:fast.MIN_BATCH])
+                        first_call_s = time.perf_counter() - t0
+                        row("batch numba", label, n, _best_rate(partial(call, G), n),
+                            first_call_s=round(first_call_s, 2))
             for label, call in BATCH_CALLS.items():
+                measure_poselib()
                 os.environ["SELFCAL_NUMBA"] = "0"
-                row("batch numpy", label, n, _best_rate(partial(call, G), n))
+                one = calls[label]
+                row("per call", label, n_call, _best_rate(partial(_each, call, one), n_call))
                 os.environ["SELFCAL_NUMBA"] = "1"
-                if fast.enabled(n):
-                    t0 = time.perf_counter()
-                    call(G[:fast.MIN_BATCH])
-                    first_call_s = time.perf_counter() - t0
-                    row("batch numba", label, n, _best_rate(partial(call, G), n),
-                        first_call_s=round(first_call_s, 2))
-        measure_poselib()
-        for label, call in BATCH_CALLS.items():
-            os.environ["SELFCAL_NUMBA"] = "0"
-            row("per call", label, n_call, _best_rate(partial(_each, call, Fc), n_call))
-            os.environ["SELFCAL_NUMBA"] = "1"
-            if fast.single_available():
-                row("per call numba", label, n_call,
-                    _best_rate(partial(_each, call, Fc), n_call))
-                # the default setting, once the process has made SWITCH_CALLS calls
-                del os.environ["SELFCAL_NUMBA"]
-                for _ in range(-(-fast.SWITCH_CALLS // n_call)):
-                    _each(call, Fc)
-                row("per call default", label, n_call,
-                    _best_rate(partial(_each, call, Fc), n_call),
-                    after_calls=fast.SWITCH_CALLS)
+                if fast.single_available():
+                    row("per call numba", label, n_call,
+                        _best_rate(partial(_each, call, one), n_call))
+                    # the default setting, once the process has made SWITCH_CALLS calls
+                    del os.environ["SELFCAL_NUMBA"]
+                    if rnd == 0:
+                        for _ in range(-(-fast.SWITCH_CALLS // n_call)):
+                            _each(call, one)
+                    row("per call default", label, n_call,
+                        _best_rate(partial(_each, call, one), n_call),
+                        after_calls=fast.SWITCH_CALLS)
+            if poselib is not None:
+                row("per call", "poselib-iterative", n_call,
+                    _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call))
+            print(f"throughput round {rnd + 1} of {rounds} done", file=sys.stderr)
     finally:
         if previous is None:
             os.environ.pop("SELFCAL_NUMBA", None)
         else:
             os.environ["SELFCAL_NUMBA"] = previous
-    if poselib is not None:
-        row("per call", "poselib-iterative", n_call,
-            _best_rate(lambda: [_poselib_focals(G, PP, True) for G in Fc], n_call))
-        best = max(refs)
-        rows.insert(0, {"path": "per call", "method": "poselib", "n": n_call,
-                        "M_solves_per_cpu_s": best / 1e6, "us_per_solve": 1e6 / best,
-                        "x_poselib": 1.0})
-        for r in rows:
-            r["x_poselib"] = r["M_solves_per_cpu_s"] * 1e6 / best
+    best = max(refs) if refs else None
+    if best is not None:
+        rates = {("per call", "poselib", n_call): refs, **rates}
+    rows = []
+    for (path, method, n), r in rates.items():
+        top = max(r)
+        rows.append({"path": path, "method": method, "n": n,
+                     "M_solves_per_cpu_s": top / 1e6, "us_per_solve": 1e6 / top,
+                     "x_poselib": top / best if best else None,
+                     "x_poselib_worst": min(r) / best if best else None,
+                     **extras.get((path, method, n), {})})
     return rows
 
 
@@ -352,6 +383,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--trials", type=int, help="trials per accuracy cell and sweep step")
     ap.add_argument("--out", help="JSON output path (default benchmarks/results/...)")
     ap.add_argument("--seed", type=int, default=20260512)
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="runs of the throughput section (each row: its best and worst)")
     ap.add_argument("--only", nargs="+", metavar="TABLE",
                     help="run only these tables (accuracy, degeneracy, mu_roots, throughput)")
     args = ap.parse_args(argv)
@@ -370,9 +403,10 @@ def main(argv: list[str] | None = None) -> None:
     if "mu_roots" in want:
         tables["mu_roots"] = mu_roots(10_000, rng)
     if "throughput" in want:
-        tables["throughput"] = throughput(sizes, n_call, rng)
+        tables["throughput"] = throughput(sizes, n_call, rng, max(args.rounds, 1))
     params = {"trials": trials, "seed": args.seed, "batch_sizes": sizes, "n_call": n_call,
-              "quick": args.quick, "principal_point": PP, "image": [640, 480],
+              "quick": args.quick, "rounds": max(args.rounds, 1), "principal_point": PP,
+              "image": [640, 480],
               "degeneracy_threshold": selfcal.focal.DEGENERACY_THRESHOLD,
               "shared_threshold": selfcal.focal.SHARED_THRESHOLD,
               "seconds": round(time.perf_counter() - t0, 1), "load_average_1min": load}
