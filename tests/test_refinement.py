@@ -103,16 +103,18 @@ def test_exact_two_view_two_focal_lengths(rng):
     assert np.allclose(cal.Ks[1][:2, 2], (300.0, 250.0))  # principal points held
 
 
+@pytest.mark.parametrize("solver", ["auto", "sparse"])
 @pytest.mark.parametrize("model", ["f+pp", "full"])
-def test_exact_multiview_intrinsics(rng, model):
+def test_exact_multiview_intrinsics(rng, model, solver):
     trial = ma_protocol("XY-YZ-ZX", angle_deg=30.0, noise=0.0, rng=rng)
     K0 = intrinsics(270.0, (240.0, 262.0), aspect=0.95 if model == "full" else 1.0)
-    cal = refine_calibration(trial.observations, K0, model=model)
+    cal = refine_calibration(trial.observations, K0, model=model, solver=solver)
     assert cal, cal.diagnostics.message
     assert np.allclose(cal.K, trial.K, rtol=EXACT_REL, atol=EXACT_REL * 250)
     assert cal.rms_error < EXACT_RMS
     assert cal.diagnostics.scores["motion"] == "general"
-    assert cal.diagnostics.scores["solver"] == "sparse"
+    # the default eliminates the points at every size (faster from 44 parameters up)
+    assert cal.diagnostics.scores["solver"] == ("reduced" if solver == "auto" else "sparse")
     for v in range(1, trial.scene.num_views):
         R_true, _ = trial.scene.relative_pose(0, v)
         assert rotation_angle(cal.poses[v][0] @ R_true.T) < 1e-7

@@ -81,12 +81,14 @@ def _focal_times(K: np.ndarray, factor: float) -> np.ndarray:
     return out
 
 
-def test_noise_free_distortion_is_exact():
-    # started at the pinhole (k1 = k2 = 0), the poses and a focal length 5 % off
+@pytest.mark.parametrize("solver", ["auto", "sparse"])
+def test_noise_free_distortion_is_exact(solver):
+    # started at the pinhole (k1 = k2 = 0), the poses and a focal length 5 % off; 206
+    # parameters: the default eliminates the points, "sparse" takes exact TRF steps
     tracks, K, poses = _distorted_tracks(-0.2, 0.03, 0.0, 9, views=5, n=60)
     cal = refine_calibration(tracks, {"K": _focal_times(K, 1.05), "poses": poses},
-                             model="f+k1k2")
-    assert cal.diagnostics.scores["solver"] == "sparse"  # 206 parameters: exact TRF steps
+                             model="f+k1k2", solver=solver)
+    assert cal.diagnostics.scores["solver"] == ("reduced" if solver == "auto" else "sparse")
     assert cal, cal.diagnostics.message
     par = cal.diagnostics.scores["parameters"]
     assert abs(par["f"] / 600.0 - 1) < 1e-9

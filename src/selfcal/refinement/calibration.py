@@ -11,7 +11,7 @@ from ..errors import InputError
 from ..results import Calibration, Diagnostics, Status
 from ..tracks import Tracks, as_tracks
 from ..validation import as_count, as_positive, choice
-from ._bundle import DENSE_MAX_PARAMETERS, MODELS, IntrinsicsModel, intrinsics_model
+from ._bundle import MODELS, IntrinsicsModel, intrinsics_model
 from ._engine import Outcome, refine_tracks, refine_two_view
 from ._init import PairPoses, initialize
 from ._observations import MAX_RADIAL, parse_initial, radial_cameras, undistorted_tracks
@@ -270,9 +270,9 @@ def refine_calibration(observations: Tracks | np.ndarray | Sequence[np.ndarray],
         the epipolar variety), for more views by Levenberg-Marquardt on the reduced camera
         system (each point's block eliminated by the Schur complement, one Gauss-Newton
         iteration on the points after each step); the same minimum and the same
-        covariance. ``"auto"``:
-        reduced for two views in general motion and for problems above 250 parameters,
-        sparse otherwise.
+        covariance, 1.1-6x faster on the problems measured, 44 to 206 parameters
+        (docs/refinement.md).
+        ``"auto"``: reduced.
     max_relative_std : float
         Intrinsics whose standard deviation exceeds this fraction of the focal length are
         reported as not determined (status DEGENERATE); so are radial terms beyond
@@ -421,8 +421,7 @@ def _run(tracks: Tracks, intr: IntrinsicsModel, kind: str, R: np.ndarray, t: np.
         return out, "reduced"
     n_params = n_theta + (3 if rotation_only else 6) * (tracks.num_views - 1) - (
         0 if rotation_only else 1)
-    n_full = n_params + (2 if rotation_only else 3) * tracks.num_points
-    reduced = solver == "reduced" or (solver == "auto" and n_full > DENSE_MAX_PARAMETERS)
+    reduced = solver != "sparse"
     out = refine_tracks(tracks, intr, R, t, X, rotation_only=rotation_only,
                         scale_view=scale_view, loss=loss, loss_scale=ls,
                         inlier_threshold=thr, max_nfev=max_it,
