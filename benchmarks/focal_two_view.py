@@ -296,9 +296,8 @@ def throughput(sizes: tuple[int, ...], n_call: int, rng: np.random.Generator,
     round and, in ``x_poselib_worst``, its worst (both against PoseLib's best rate of the
     run). On a shared machine a slow spell lasts tens of seconds, longer than one row's
     best of 5 (on this machine everything, PoseLib included, can run at half speed in
-    one); rounds a minute apart let every row, and PoseLib, timed before every method in
-    every round, be timed outside it at least once, and the worst round shows how far a
-    spell moved it."""
+    one). Rounds a minute apart give every row, and PoseLib, a chance to be timed outside
+    such a spell; the worst round shows how far one moved it."""
     # each family on the F of its own model: a shared focal length's solver given two
     # different focal lengths finds ~5 % of them imaginary and ~5 % far from the scale,
     # re-solved (13-16 % slower, docs/focal.md)
