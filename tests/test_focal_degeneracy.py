@@ -231,7 +231,7 @@ def test_shared_focal_on_a_verging_head(vergence: tuple[float, float], focal: fl
 
 @pytest.mark.parametrize("vergence", [(5.0, 12.0), (0.0, 10.0), (5.0, 6.5), (-4.0, 9.0)])
 @pytest.mark.parametrize("focal", [450.0, 800.0, 2000.0])
-def test_sturm_on_a_verging_head_at_any_scale_of_F(vergence: tuple[float, float],
+def test_sturm_on_a_verging_head_at_four_scales_of_F(vergence: tuple[float, float],
                                                    focal: float) -> None:
     """Sturm's quadratic has the root f^2 = 0 on these heads (its constant term vanishes);
     in rounding it became a tiny positive second root, which was chosen (score 1e-39,
